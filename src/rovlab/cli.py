@@ -297,15 +297,16 @@ def simulate(
     thrust: Optional[str] = typer.Option(None, help="Open loop: thrust demand per thruster (N), comma-separated."),
     voltage: Optional[str] = typer.Option(None, help="Open loop: drive voltage per thruster (V), comma-separated."),
     thruster_model: Optional[str] = typer.Option(None, help="static | first_order | dc_motor (default: the file's)."),
-    duration: float = typer.Option(60.0, help="Simulated time (s)."),
+    scenario: str = typer.Option("station-keeping-step", help="Scenario: station-keeping-step | current | tether-drift, or a .toml/.json file of Scenario fields; the options below override it."),
+    duration: Optional[float] = typer.Option(None, help="Simulated time (s); default the scenario's (60)."),
     dt: float = typer.Option(0.01, help="RK4 step (s)."),
     controller_dt: float = typer.Option(0.01, help="Controller sample time (s), a multiple of --dt."),
-    setpoint: str = typer.Option("1,1,0.5,0,0,0.5", help="Station-keeping pose x,y,z,phi,theta,psi (m, rad)."),
+    setpoint: Optional[str] = typer.Option(None, help="Station-keeping pose x,y,z,phi,theta,psi (m, rad); default 1,1,0.5,0,0,0.5."),
     current: Optional[str] = typer.Option(None, help="Current SPEED,ATTACK,SIDESLIP (m/s, deg, deg)."),
-    tether: bool = typer.Option(False, help="Apply the tether force."),
+    tether: Optional[bool] = typer.Option(None, "--tether/--no-tether", help="Apply the tether force (default: the scenario's)."),
     tether_model: str = typer.Option("fit", help="fit (cubic fit, compiled) | solver (catenary each sample)."),
-    boat_drift: str = typer.Option("0,0", help="Boat drift dx,dy (m), reached linearly over --drift-time."),
-    drift_time: float = typer.Option(20.0, help="Time for the boat to reach its drift (s)."),
+    boat_drift: Optional[str] = typer.Option(None, help="Boat drift dx,dy (m), reached linearly over --drift-time."),
+    drift_time: Optional[float] = typer.Option(None, help="Time for the boat to reach its drift (s)."),
     noise: float = typer.Option(0.0, help="Measurement noise standard deviation on every signal."),
     seed: int = typer.Option(0, help="Noise seed."),
     formats: str = typer.Option("nc,csv,mat", help="Result formats: any of nc, csv, mat."),
@@ -321,8 +322,17 @@ def simulate(
     from rovlab.io_atomic import check_output_directory
 
     check_output_directory(out)  # before the run, not after it
+    from rovlab.sim.scenario import load_scenario
+
+    sc = load_scenario(
+        scenario, duration=duration, dt=dt, controller_dt=controller_dt,
+        eta_ref=None if setpoint is None else tuple(_floats(setpoint, 6, "--setpoint")),
+        current=None if current is None else _current(current), tether=tether, tether_model=tether_model,
+        boat_drift=None if boat_drift is None else tuple(_floats(boat_drift, 2, "--boat-drift")),
+        drift_time=drift_time, noise_std=(noise,) * 12, seed=seed,
+        name="open-loop" if controller == "open-loop" else None)
     v = _load(vehicle, thruster_model)
-    if tether:
+    if sc.tether:
         from rovlab.sim.tether import with_tether
 
         if tether_model == "fit":
@@ -340,17 +350,11 @@ def simulate(
         f = _floats(thrust, n, "--thrust") if thrust else v.thrust_for_voltage(_floats(voltage, n, "--voltage"))
         ctrl = ConstantThrust(f)
     else:
-        raise InputError(f"--controller: {controller!r}; choose one of {', '.join(CONTROLLERS)} "
-                         "(mpc and pd-hinf are designed in rovlab.control but not yet wired to the vehicle)")
+        raise InputError(f"--controller: {controller!r}; choose one of {', '.join(CONTROLLERS)}")
     fmts = tuple(x.strip() for x in formats.split(",") if x.strip())
     bad = [x for x in fmts if x not in ("nc", "csv", "mat")]
     if bad:
         raise InputError(f"--formats: unknown {bad}; choose from nc, csv, mat")
-    sc = Scenario(duration=duration, dt=dt, controller_dt=controller_dt,
-                  eta_ref=tuple(_floats(setpoint, 6, "--setpoint")), current=_current(current),
-                  tether=tether, tether_model=tether_model, boat_drift=tuple(_floats(boat_drift, 2, "--boat-drift")),
-                  drift_time=drift_time, noise_std=(noise,) * 12, seed=seed,
-                  name="open-loop" if controller == "open-loop" else "station-keeping-step")
     with _progress() as prog:
         task = prog.add_task(f"simulating {sc.duration:g} s", total=1.0)
         res = _sim(v, ctrl, sc, progress=lambda fr: prog.update(task, completed=fr))
@@ -446,8 +450,14 @@ def _print_bench_mpc(r: dict) -> None:
     out_console.print(r["case"], markup=False)
     out_console.print(f"rovlab constrained step: {r['us_per_step']:.1f} us (goal <= {r['goal_us']:g} us), "
                       f"status {r['status']}, constraints active: {r['active']}", markup=False)
+    out_console.print(f"rovlab decentralized vehicle MPC step (2 blocks, thrust bounds): "
+                      f"{r['us_per_step_decentralized']:.1f} us", markup=False)
     for k, val in r["peers"].items():
-        out_console.print(f"  {k}: " + ("not installed" if val is None else f"{val:.1f} us"), markup=False)
+        if isinstance(val, str):
+            continue
+        ratio = r.get("ratios", {}).get(k)
+        out_console.print(f"  {k}: " + ("not installed (pip install rovlab[bench])" if val is None else
+                                        f"{val:.1f} us" + (f" ({ratio:.0f}x)" if ratio else "")), markup=False)
 
 
 @bench_app.command("hinf")

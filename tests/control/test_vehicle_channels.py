@@ -47,3 +47,30 @@ def test_simulate_writes_metrics(tmp_path):
                 "final_position_error", "constraint_violations"):
         assert key in m
     assert set(m["two_norm"]) == {"u", "v", "w", "p", "q", "r"}
+
+
+@pytest.mark.parametrize("name", CONTROLLERS)
+def test_every_controller_runs_from_the_cli(tmp_path, name):
+    out = tmp_path / name
+    assert main(["simulate", "--controller", name, "--duration", "5", "--formats", "nc",
+                 "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["constraint_violations"] == 0 and m["max_abs_thrust"] <= 70.0
+    assert (out / "thrust.png").stat().st_size > 0
+
+
+def test_scenario_presets_and_files(tmp_path):
+    from rovlab.sim.scenario import PRESETS, load_scenario
+
+    s = load_scenario("current", duration=10.0)
+    assert s.duration == 10.0 and s.current[0] == PRESETS["current"]["current"][0]
+    f = tmp_path / "sc.toml"
+    f.write_text('duration = 5.0\neta_ref = [0.5, 0, 0, 0, 0, 0]\ntether = false\n')
+    assert load_scenario(str(f)).eta_ref == (0.5, 0, 0, 0, 0, 0)
+    f.write_text('duration = 5.0\nspeed = 3\n')
+    out = tmp_path / "bad"
+    assert main(["simulate", "--scenario", str(f), "--out", str(out)]) == 2
+    assert not out.exists()
+    f.write_text('duration = -1\n')
+    with pytest.raises(Exception, match=r"sc.toml: scenario.duration"):
+        load_scenario(str(f))

@@ -9,6 +9,12 @@ is run until a step whose unconstrained optimum violates the constraints; that s
 memory is restored before every timed call, so every timed call is the same constrained step
 (observer update, linear term, feasibility check, warm-started DAQP solve, command update).
 
+``us_per_step_decentralized`` is the step of the controller ``rovlab simulate --controller mpc``
+runs: both Edmunds blocks {u, r} | {v, w} of the RRC ROV II thrust plant (16 states with the
+thruster lags; minimal block models of 10 and 6 states), each a Laguerre MPC (p = 2, N = 4,
+Tp = 3 s) with |f| <= 70 N and |df/dt| <= 200 N/s, Pre/Post in the loop, taken at a step where a
+block's QP is active.
+
 ``us_per_step_hildreth`` is the same step with rovlab's compiled Hildreth backend.  Peers, on the
 same QP of that step:
 
@@ -116,6 +122,43 @@ def _do_mpc(Am, Bm, Cm, r, dt, umin, umax, x0, Tp, repeat):  # pragma: no cover 
     return 1e6 * float(np.median(times))
 
 
+def _decentralized_step(repeat: int):
+    """Median microseconds of the vehicle's decentralized MPC step with a block QP active."""
+    import control
+
+    from rovlab.control.registry import build_cascade
+    from rovlab.control.vehicle_channels import thrust_velocity_plant
+    from rovlab.model.vehicle import Vehicle
+
+    v = Vehicle.from_file()
+    ctrl = build_cascade("mpc", v, 0.01)
+    mpc = ctrl.inner.inner  # BodyFrameChannels -> Cascade -> DecentralizedMPC
+    G = control.c2d(thrust_velocity_plant(v), 0.01, "zoh")
+    r = np.array([0.3, 0.3, 0.2, 0.1])
+    x = np.zeros(G.nstates)
+    mpc.reset()
+    mem = None
+    for k in range(3000):
+        y = G.C @ x
+        snap = [(c.xhat_, c.u_.copy(), c.last_udot_.copy()) for c in mpc.mpcs]
+        u = mpc.step(k * 0.01, y, r)
+        if k > 5 and any(c.last_qp_solved_ for c in mpc.mpcs):
+            mem = (snap, y)
+            break
+        x = G.A @ x + G.B @ u
+    if mem is None:  # pragma: no cover
+        raise RuntimeError("bench mpc: the decentralized MPC never met an active constraint")
+    snap, y = mem
+    times = []
+    for _ in range(repeat):
+        for c, (xh, u0, ud0) in zip(mpc.mpcs, snap):
+            c.xhat_, c.u_, c.last_udot_ = xh.copy(), u0.copy(), ud0.copy()
+        t0 = time.perf_counter()
+        mpc.step(0.0, y, r)
+        times.append(time.perf_counter() - t0)
+    return 1e6 * float(np.median(times)), [bool(c.last_qp_solved_) for c in mpc.mpcs]
+
+
 def run(repeat: int = 2000, peers: bool = True) -> dict:
     """Median microseconds of one constrained MPC step (module docstring), and the peers'.
 
@@ -156,6 +199,7 @@ def run(repeat: int = 2000, peers: bool = True) -> dict:
     memh, yh = _active_snapshot(ch, Am, Bm, Cm, r, dh.dt)
     _time_step(ch, memh, yh, r, 50)
     out["us_per_step_hildreth"] = _time_step(ch, memh, yh, r, repeat)[0]
+    out["us_per_step_decentralized"], out["decentralized_qp_active"] = _decentralized_step(repeat)
     if not peers:
         return out
     H, f, A, bu, bl = _qp_of(ctrl, mem, y, r)
@@ -189,7 +233,11 @@ def run(repeat: int = 2000, peers: bool = True) -> dict:
         times.append(time.perf_counter() - t0)
     out["peers"]["scipy-slsqp (QP only)"] = 1e6 * float(np.median(times))
     try:
-        import do_mpc  # noqa: F401
+        import warnings
+
+        with warnings.catch_warnings():  # do-mpc warns about its optional features on import
+            warnings.simplefilter("ignore")
+            import do_mpc  # noqa: F401
     except ImportError:
         out["peers"]["do-mpc"] = None
     else:  # pragma: no cover - not installed in the reference environment
@@ -199,4 +247,5 @@ def run(repeat: int = 2000, peers: bool = True) -> dict:
         except Exception as exc:  # report, do not fail the benchmark, if its API moved
             out["peers"]["do-mpc"] = None
             out["peers"]["do-mpc error"] = f"{type(exc).__name__}: {exc}"
+    out["ratios"] = {k: val / us for k, val in out["peers"].items() if isinstance(val, float)}
     return out

@@ -88,9 +88,9 @@ def _skfuzzy():
     try:
         import skfuzzy
         from skfuzzy import control
-    except ImportError as exc:  # optional dependency: rovlab[fuzzy]
+    except ImportError as exc:  # a dependency; guarded for broken environments
         raise ImportError("the fuzzy controller needs scikit-fuzzy and networkx: "
-                          "pip install 'rovlab[fuzzy]'") from exc
+                          "pip install scikit-fuzzy, a dependency of rovlab") from exc
     return skfuzzy, control
 
 

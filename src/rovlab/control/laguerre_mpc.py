@@ -638,8 +638,9 @@ class LaguerreMPC:
             if (Me - hi).max() > tol or (lo - Me).max() > tol:
                 solved = True
                 eta, status = self._solve_qp(f, eta, lo, hi)
-                if status == "infeasible-fallback":
-                    clip_rate = True
+                # a softened solution may break the rate rows too; the rate bound is an
+                # actuator limit, so it is enforced on whatever the QP returned
+                clip_rate = status != "optimal"
         udot = self.L0T @ eta
         if clip_rate:
             udot = np.minimum(np.maximum(udot, self.dumin), self.dumax)

@@ -73,7 +73,7 @@ def _import_daqp():
     try:
         import daqp
     except ImportError:  # pragma: no cover - daqp is in the test extra
-        raise DesignError("qp = 'daqp' needs the daqp package (pip install 'rovlab[mpc]'); "
+        raise DesignError("qp = 'daqp' needs the daqp package (pip install daqp, a dependency of rovlab); "
                           "or choose qp = 'hildreth'") from None
     return daqp
 

@@ -23,11 +23,17 @@ DEFAULT_DOFS = (0, 1, 2, 5)
 
 
 class BodyFrameChannels:
-    """Adapter from a channel controller to the vehicle's Controller protocol (output tau_c)."""
+    """Adapter from a channel controller to the vehicle's Controller protocol.
 
-    output_kind = "tau_c"
+    With ``output_kind="tau_c"`` (default) the inner commands are the generalised forces of
+    ``dofs``; with ``"thrust"`` they are the thrust demands themselves (one per thruster; the MPC,
+    whose constraints are on thrust, works that way).
+    """
 
-    def __init__(self, inner, dofs=DEFAULT_DOFS, name: str | None = None):
+    def __init__(self, inner, dofs=DEFAULT_DOFS, name: str | None = None, output_kind: str = "tau_c"):
+        if output_kind not in ("tau_c", "thrust"):
+            raise ValueError(f"output_kind {output_kind!r}")
+        self.output_kind = output_kind
         self.inner = inner
         self.dofs = tuple(int(d) for d in dofs)
         self.name = name or getattr(inner, "name", type(inner).__name__)
@@ -50,6 +56,8 @@ class BodyFrameChannels:
         eb = self.body_error(y, reference)[self._idx]
         rate = (y[0:6] - np.asarray(reference[0:6], float))[self._idx]
         u = np.asarray(self.inner.step(t, np.zeros(len(self._idx)), eb, rate), float)
+        if self.output_kind == "thrust":
+            return u
         tau = np.zeros(6)
         tau[self._idx] = u
         return tau
@@ -76,11 +84,29 @@ class ScaledInner:
                                                       self.post @ np.asarray(r, float)), float)
 
 
-def actuated_edmunds(vehicle, omega0: float = 2.0):
-    """(scaled StateSpace, Scaling) of the square actuated channel X, Y, Z, N -> u, v, w, r.
+def thrust_velocity_plant(vehicle, thruster_states: bool = True):
+    """Linear hover plant from the thrust demands to the controlled velocities u, v, w, r.
 
-    Edmunds scaling at ``omega0`` with 2 + 2 blocks; the channel's exact structural zeros are
-    floored (no exact balance exists, see `rovlab.coupling.analysis`).
+    With ``thruster_states`` the first-order thrust lags of eq 39 are states of the model (16
+    states for the RRC ROV II); the MPC's observer then estimates the thrust actually produced.
+    """
+    import control
+
+    from rovlab.linear.linearize import linearize
+
+    s = linearize(vehicle, inputs="thrust", outputs="nu", thruster_states=thruster_states).sys
+    idx = list(DEFAULT_DOFS)  # u, v, w, r
+    return control.ss(s.A, s.B, np.asarray(s.C)[idx], np.asarray(s.D)[idx],
+                      inputs=list(s.input_labels), outputs=[s.output_labels[i] for i in idx],
+                      states=list(s.state_labels))
+
+
+def actuated_edmunds(vehicle, omega0: float = 2.0, inputs: str = "tau_c"):
+    """(scaled StateSpace, Scaling) of a square actuated channel -> u, v, w, r.
+
+    ``inputs="tau_c"``: the commanded forces X, Y, Z, N; ``"thrust"``: the four thrust demands
+    (`thrust_velocity_plant`).  Edmunds scaling at ``omega0`` with 2 + 2 blocks; the channel's
+    exact structural zeros are floored (no exact balance exists, see `rovlab.coupling.analysis`).
     """
     import warnings
 
@@ -88,7 +114,11 @@ def actuated_edmunds(vehicle, omega0: float = 2.0):
     from rovlab.coupling.edmunds import edmunds_scaling
     from rovlab.coupling.frequency import frequency_response
 
-    sys, outs, ins = plant_model(vehicle, "actuated")
+    if inputs == "thrust":
+        sys = thrust_velocity_plant(vehicle)
+        outs, ins = tuple(sys.output_labels), tuple(sys.input_labels)
+    else:
+        sys, outs, ins = plant_model(vehicle, "actuated")
     G0 = frequency_response(sys, float(omega0))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)

@@ -16,6 +16,8 @@ def performance_metrics(result, vehicle, *, settle_window: float = 5.0) -> dict:
     std_pose : per pose DOF, the standard deviation over the run (paper 001 Table 2)
     stable : the run did not diverge and the body velocities over the last ``settle_window``
         seconds stay below 1e-2 (m/s, rad/s) with no growing trend
+    infeasible_steps : samples in which the MPC's constraints were infeasible (softened or
+        clipped; `rovlab.sim.simulate.infeasible_steps`)
     constraint_violations : samples where a delivered thrust exceeds its limit (the model
         saturates demands, so anything but 0 is a bug)
     """
@@ -41,5 +43,6 @@ def performance_metrics(result, vehicle, *, settle_window: float = 5.0) -> dict:
         "final_position_error": float(np.linalg.norm(X[-1, 6:9] - ref[-1, 6:9])),
         "final_heading_error": float(abs((X[-1, 11] - ref[-1, 11] + np.pi) % (2 * np.pi) - np.pi)),
         "constraint_violations": int(((F > fmax * (1 + 1e-9)) | (F < fmin * (1 + 1e-9))).any(axis=1).sum()),
+        "infeasible_steps": int(result.provenance.get("controller_infeasible_steps", 0)),
         "saturated_samples": sum(int(e.split(" ")[3]) for e in result.events if e.startswith("thrust saturated")),
     }

@@ -153,3 +153,71 @@ class Scenario:
 def station_keeping_step(eta_ref=(1.0, 1.0, 0.5, 0.0, 0.0, 0.5), duration=60.0, **kw) -> Scenario:
     """The default closed-loop scenario: a pose step from rest at t = 0."""
     return Scenario(duration=duration, eta_ref=tuple(eta_ref), name="station-keeping-step", **kw)
+
+
+#: named scenarios of `rovlab simulate --scenario NAME` (fields over the Scenario defaults)
+PRESETS = {
+    # paper 001 / 000 position command from rest
+    "station-keeping-step": {"eta_ref": (1.0, 1.0, 0.5, 0.0, 0.0, 0.5)},
+    # paper 000's robust study: the same step under a current at 45 deg attack and sideslip.  With
+    # the drag-test damping (1029.5 N s/m in sway and heave) 0.1 m/s already takes ~73 N of the
+    # 96 N the inclined thrusters can give sideways; 0.5 m/s would exceed it (no controller can hold)
+    "current": {"eta_ref": (1.0, 1.0, 0.5, 0.0, 0.0, 0.5),
+                "current": (0.1, float(np.radians(45.0)), float(np.radians(45.0)))},
+    # paper 001's tether disturbance: hold the pose while the boat drifts 20 m in 20 s
+    "tether-drift": {"eta_ref": (1.0, 1.0, 0.5, 0.0, 0.0, 0.5), "tether": True,
+                     "boat_drift": (20.0, 0.0), "drift_time": 20.0},
+}
+
+
+def _read_scenario_file(path) -> dict:
+    import json
+    import tomllib
+    from pathlib import Path
+
+    path = Path(path)
+    try:
+        text = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read the scenario file ({exc.strerror})") from None
+    try:
+        data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text.decode())
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a valid {'JSON' if path.suffix.lower() == '.json' else 'TOML'} "
+                         f"scenario file: {exc}") from None
+    if not isinstance(data, dict):
+        raise InputError(f"{path}: a scenario file holds a table of Scenario fields")
+    return data
+
+
+def load_scenario(name_or_path: str, **overrides) -> Scenario:
+    """A scenario by preset name (`PRESETS`) or from a TOML / JSON file of Scenario fields.
+
+    ``overrides`` (fields, None values ignored) are applied on top.  Errors name the file and
+    the field.
+    """
+    import dataclasses as _dc
+
+    known = {f.name for f in _dc.fields(Scenario)}
+    if name_or_path in PRESETS:
+        base, where = dict(PRESETS[name_or_path]), f"scenario {name_or_path!r}"
+        base.setdefault("name", name_or_path)
+    else:
+        from pathlib import Path
+
+        if not Path(name_or_path).suffix:
+            raise InputError(f"--scenario: {name_or_path!r} is neither a preset ({', '.join(PRESETS)}) "
+                             "nor a .toml / .json file")
+        base, where = _read_scenario_file(name_or_path), str(name_or_path)
+        base.setdefault("name", Path(name_or_path).stem)
+    unknown = sorted(set(base) - known)
+    if unknown:
+        raise InputError(f"{where}: unknown field(s) {unknown}; Scenario fields are {sorted(known)}")
+    base.update({k: v for k, v in overrides.items() if v is not None})
+    base = {k: (tuple(v) if isinstance(v, list) else v) for k, v in base.items()}
+    try:
+        return Scenario(**base)
+    except InputError as exc:
+        raise InputError(f"{where}: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{where}: {exc}") from None

@@ -116,6 +116,21 @@ def _raise_diverged(code: int, scenario: Scenario, names, X):
     raise SimulationDiverged(t, names[i], value, reason)
 
 
+def infeasible_steps(controller) -> int:
+    """Samples in which a constrained controller (the MPC) met infeasible constraints.
+
+    Found on the controller or, through ``inner`` links, on the controller a wrapper or cascade
+    runs (BodyFrameChannels -> Cascade -> DecentralizedMPC); 0 if none keeps count.
+    """
+    c, seen = controller, 0
+    while c is not None and seen < 8:
+        n = getattr(c, "infeasible_count_", None)
+        if n is not None:
+            return int(n)
+        c, seen = getattr(c, "inner", None), seen + 1
+    return 0
+
+
 def simulate(vehicle: Vehicle, controller, scenario: Scenario, *,
              progress: Callable[[float], None] | None = None, compiled: bool | None = None) -> SimResult:
     """Simulate ``controller`` on ``vehicle`` in ``scenario``.
@@ -232,6 +247,10 @@ def simulate(vehicle: Vehicle, controller, scenario: Scenario, *,
     if nsat:
         first = int(np.argmax(NSAT > 0))
         events.append(f"thrust saturated in {nsat} of {ns} samples (first at t = {first * scenario.controller_dt:.3f} s)")
+    n_inf = infeasible_steps(controller)
+    if n_inf:
+        events.append(f"controller constraints infeasible in {n_inf} block-samples (softened or clipped, "
+                      "never violated at the actuator)")
     prov = {
         "rovlab_version": rovlab.__version__,
         "vehicle_name": vehicle.name,
@@ -245,6 +264,7 @@ def simulate(vehicle: Vehicle, controller, scenario: Scenario, *,
         "seed": scenario.seed,
         "tether": scenario.tether_model if scenario.tether else "none",
         "compiled_loop": int(bool(use_kernel)),
+        "controller_infeasible_steps": n_inf,
         # everything needed to rerun it: the scenario's fields as JSON
         "scenario_json": json.dumps(scenario.to_dict(), sort_keys=True),
     }

@@ -1,0 +1,163 @@
+"""Decentralized Laguerre MPC: block designs, bounds through Pre, closed loops on the ROV plant."""
+
+import control
+import numpy as np
+import pytest
+import scipy.linalg as sla
+
+from rovlab.control.decentralized_mpc import DecentralizedMPCDesign
+from rovlab.control.laguerre_mpc import LaguerreMPCDesign
+from rovlab.control.registry import MPC_RATE_LIMIT, build_cascade
+from rovlab.control.vehicle_channels import actuated_edmunds, thrust_velocity_plant
+from rovlab.coupling.scaling import Scaling
+from rovlab.errors import InputError
+from rovlab.metrics.performance import performance_metrics
+from rovlab.sim.scenario import station_keeping_step
+from rovlab.sim.simulate import simulate
+
+TEMPLATE = LaguerreMPCDesign(p=2.0, N=4, Tp=3.0, R=1.0, dt=0.01)
+
+
+def _two_blocks():
+    """A 4x4 plant made of two independent 2x2 subsystems (inputs/outputs 0,1 and 2,3)."""
+    rng = np.random.default_rng(3)
+    subs = []
+    for _ in range(2):
+        A = -np.diag([1.0, 2.0, 0.7]) + 0.2 * rng.standard_normal((3, 3))
+        subs.append((A, rng.standard_normal((3, 2)), rng.standard_normal((2, 3))))
+    A = sla.block_diag(subs[0][0], subs[1][0])
+    B = sla.block_diag(subs[0][1], subs[1][1])
+    C = sla.block_diag(subs[0][2], subs[1][2])
+    return control.ss(A, B, C, np.zeros((4, 4))), subs
+
+
+def _loop(ctrl, G, dt, n, r, x0=None):
+    """Run ``ctrl`` on the ZOH-discretised linear plant; returns (y, u) histories."""
+    Gd = control.c2d(G, dt, "zoh")
+    x = np.zeros(G.nstates) if x0 is None else np.asarray(x0, float)
+    ys, us = [], []
+    for k in range(n):
+        y = Gd.C @ x
+        u = ctrl.step(k * dt, y, r)
+        x = Gd.A @ x + Gd.B @ u
+        ys.append(y)
+        us.append(u)
+    return np.array(ys), np.array(us)
+
+
+def test_block_diagonal_plant_decentralized_equals_the_per_block_designs():
+    G, subs = _two_blocks()
+    dec = DecentralizedMPCDesign(mpc=TEMPLATE, blocks=((0, 1), (2, 3))).design(G)
+    per = [TEMPLATE.design(s) for s in subs]
+    rng = np.random.default_rng(0)
+    for k in range(30):
+        y, r = rng.standard_normal(4), rng.standard_normal(4)
+        u = dec.step(0.01 * k, y, r)
+        u_ref = np.concatenate([per[0].step(0.01 * k, y[:2], r[:2]), per[1].step(0.01 * k, y[2:], r[2:])])
+        # the minimal realisation changes the state basis, not the input-output law
+        assert np.allclose(u, u_ref, rtol=1e-7, atol=1e-9)
+
+
+def test_physical_bounds_hold_through_a_scaled_permuted_pre():
+    G, _ = _two_blocks()
+    # Pre with a permutation and a negative scale: u[i_l] = c_l u_s[l]
+    order = (1, 0, 3, 2)
+    c = np.array([2.0, -0.5, 3.0, 0.25])
+    pre = np.zeros((4, 4))
+    for l, i in enumerate(order):
+        pre[i, l] = c[i]
+    sc = Scaling(method="manual", omega0=None, pre=pre, post=np.eye(4), input_order=order,
+                 blocks=((0, 1), (2, 3)))
+    d = DecentralizedMPCDesign(scaling=sc, mpc=TEMPLATE, umin=[-1, -2, -0.5, -1], umax=[1, 2, 0.5, 1],
+                               dumin=-3.0, dumax=3.0)
+    ctrl = d.design(G)
+    y, u = _loop(ctrl, G, 0.01, 600, np.array([5.0, -5.0, 5.0, -5.0]))
+    lo, hi = np.array([-1, -2, -0.5, -1]), np.array([1, 2, 0.5, 1])
+    assert np.all(u <= hi + 1e-9) and np.all(u >= lo - 1e-9)
+    assert np.abs(np.diff(np.vstack([np.zeros(4), u]), axis=0)).max() / 0.01 <= 3.0 * (1 + 1e-9)
+    assert np.any(np.isclose(np.abs(u), hi)), "the step is large enough that the bounds are active"
+
+
+def test_bad_designs_are_refused_with_the_field_named():
+    G, _ = _two_blocks()
+    with pytest.raises(InputError, match="blocks"):
+        DecentralizedMPCDesign(mpc=TEMPLATE).design(G)
+    with pytest.raises(InputError, match="partition"):
+        DecentralizedMPCDesign(mpc=TEMPLATE, blocks=((0, 1), (1, 2))).design(G)
+    with pytest.raises(InputError, match="physical units"):
+        DecentralizedMPCDesign(mpc=LaguerreMPCDesign(umax=1.0), blocks=((0, 1), (2, 3))).design(G)
+    with pytest.raises(InputError, match="mode"):
+        DecentralizedMPCDesign(mpc=TEMPLATE, mode="both").design(G)
+
+
+def _closed_loop_matrix(ctrl, G, dt):
+    """The unconstrained sampled loop as one linear map z+ = F z, built by probing.
+
+    z = [plant state; per block: observer estimate, last command, last rate].  The MPC step is
+    linear in z when no constraint is active (r = 0), so applying it to unit vectors gives F:
+    an independent recomputation of the closed loop from the runtime law itself.
+    """
+    Gd = control.c2d(G, dt, "zoh")
+    sizes = [G.nstates] + sum(([c.n_x, c.n_u, c.n_u] for c in ctrl.mpcs), [])
+    nz = sum(sizes)
+    F = np.zeros((nz, nz))
+
+    def unpack(z):
+        parts, k = [], 0
+        for s in sizes:
+            parts.append(z[k:k + s])
+            k += s
+        return parts
+
+    for j in range(nz):
+        z = np.zeros(nz)
+        z[j] = 1.0
+        parts = unpack(z)
+        x = parts[0]
+        for b, c in enumerate(ctrl.mpcs):
+            c.xhat_, c.u_, c.last_udot_ = (parts[1 + 3 * b].copy(), parts[2 + 3 * b].copy(),
+                                          parts[3 + 3 * b].copy())
+        u = ctrl.step(0.0, Gd.C @ x, np.zeros(G.noutputs))
+        new = [Gd.A @ x + Gd.B @ u]
+        for c in ctrl.mpcs:
+            new += [c.xhat_, c.u_, c.last_udot_]
+        F[:, j] = np.concatenate(new)
+    return F
+
+
+@pytest.mark.parametrize("mode", ["decentralized", "centralized"])
+def test_mpc_closed_loop_poles_on_the_linear_rov_plant(rov, mode):
+    G = thrust_velocity_plant(rov)
+    _, sc = actuated_edmunds(rov, inputs="thrust")
+    design = DecentralizedMPCDesign(scaling=sc, mpc=TEMPLATE, mode=mode)
+    ctrl = design.design(G)
+    ctrl.reset()
+    F = _closed_loop_matrix(ctrl, G, 0.01)
+    z = np.linalg.eigvals(F)
+    # position states are outside the velocity loop: they are the (marginal) integrators at z = 1
+    inner = z[np.abs(z - 1.0) > 1e-9]
+    assert np.max(np.abs(inner)) < 1.0
+    assert np.sum(np.abs(z - 1.0) <= 1e-9) >= 3
+    if mode == "centralized":
+        # on its own design model the sampled loop's slowest mode is the slowest of the designed
+        # continuous poles (controller or observer, separation principle)
+        d = design.designs_[0]
+        designed = np.concatenate([d.closed_loop_poles_, d.observer_poles_])
+        slow_design = np.max(designed.real)
+        slow_loop = np.log(np.max(np.abs(inner))) / 0.01
+        assert slow_loop == pytest.approx(slow_design, rel=0.05)
+
+
+def test_mpc_on_the_nonlinear_vehicle_never_breaks_its_thrust_and_rate_bounds(rov):
+    ctrl, design = build_cascade("mpc", rov, 0.01, return_design=True)
+    res = simulate(rov, ctrl, station_keeping_step(duration=40.0))
+    cmd = res.groups["thrust_command"].values
+    fmax = float(np.max(rov.allocation.f_max))
+    assert np.abs(cmd).max() <= fmax + 1e-9
+    rate = np.abs(np.diff(np.vstack([np.zeros(cmd.shape[1]), cmd]), axis=0)) / 0.01
+    assert rate.max() <= MPC_RATE_LIMIT * (1 + 1e-9)
+    # the 1 m step is large: the bounds are reached, so the test exercises them
+    assert np.isclose(np.abs(cmd).max(), fmax) and rate.max() > 0.9 * MPC_RATE_LIMIT
+    m = performance_metrics(res, rov)
+    assert m["stable"] and m["final_position_error"] < 0.02
+    assert m["infeasible_steps"] == res.provenance["controller_infeasible_steps"]
