@@ -291,6 +291,42 @@ CONTROLLERS = _CLOSED_LOOP + ("open-loop",)
 
 
 @app.command()
+def reproduce(
+    vehicle: Optional[Path] = typer.Option(None, help="Vehicle file; default: the shipped RRC ROV II."),
+    quick: bool = typer.Option(False, "--quick", help="Short horizons and coarse grids (CI; <= 60 s)."),
+    only: Optional[str] = typer.Option(None, help="paper000 | paper001 (default: both)."),
+    seed: int = typer.Option(0, help="Seed of the measurement noise in the simulation studies."),
+    out: Path = typer.Option(..., help="Report folder (written only when complete)."),
+):
+    """Rebuild the papers' figures and tables and put them beside the papers' own numbers."""
+    import time as _time
+
+    from rovlab.report.reproduce import reproduce as _reproduce
+
+    t0 = _time.perf_counter()
+    with _progress() as prog:
+        task = prog.add_task("reproduce", total=1.0)
+
+        def step(done, total, title):
+            prog.update(task, completed=done / max(total, 1), description=title)
+            if not err_console.is_terminal:  # logs (CI): one line per stage
+                err_console.print(f"[{done}/{total}] {title} ({_time.perf_counter() - t0:.1f} s)")
+
+        res = _reproduce(out, vehicle_path=vehicle, quick=quick, only=only, seed=seed, progress=step)
+    err_console.print(f"wrote {out}: index.html, REPRODUCTION.md, results.json, timings.json, figures/, "
+                      f"tables/ in {_time.perf_counter() - t0:.1f} s")
+    t2 = res.get("paper001", {}).get("table2")
+    if t2:
+        for k, v in t2.items():
+            err_console.print(f"  Table 2 {k}: " + ", ".join(f"{n} {x:.3g}" for n, x in v.items()))
+    if res.get("errors"):
+        from rovlab.errors import RovlabError
+
+        raise RovlabError("the report is written, but these stages failed: " + "; ".join(
+            f"{k}: {v}" for k, v in res["errors"].items()))
+
+
+@app.command()
 def simulate(
     vehicle: Optional[Path] = typer.Option(None, help="Vehicle file; default: the shipped RRC ROV II."),
     controller: str = typer.Option("pd", help=f"Controller: {' | '.join(CONTROLLERS)} (demo gains: rovlab.control.registry)."),

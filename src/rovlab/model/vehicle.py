@@ -171,6 +171,24 @@ class Vehicle:
         p = self.params._replace(tether_on=1, tC=C, tDx=Dx, tDy=Dy)
         return dataclasses.replace(self, params=p, tether_fit=fit)
 
+    def perturbed(self, *, added_mass: float = 1.0, damping: float = 1.0) -> "Vehicle":
+        """Parametric uncertainty: the same vehicle with M_A and the damping scaled.
+
+        ``added_mass`` multiplies the whole added-mass matrix (so C_A(nu) = m2c(M_A, nu) scales
+        too), ``damping`` the linear and quadratic damping; the rigid body, restoring forces and
+        thrusters are unchanged.  A controller designed on the nominal vehicle and simulated on
+        this one sees the mismatch (paper 001 sec 8: "parametric uncertainty").
+        """
+        for name, k in (("added_mass", added_mass), ("damping", damping)):
+            if not (np.isfinite(k) and k > 0):
+                raise InputError(f"Vehicle.perturbed: {name} = {k!r} must be a finite factor > 0")
+        M_A = self.M_A * added_mass
+        M = self.M_RB + M_A
+        p = self.params._replace(M=np.ascontiguousarray(M), Minv=np.ascontiguousarray(np.linalg.inv(M)),
+                                 Dl=np.ascontiguousarray(self.params.Dl * damping),
+                                 Dq=np.ascontiguousarray(self.params.Dq * damping))
+        return dataclasses.replace(self, M_A=M_A, M=M, params=p)
+
     # ---------------------------------------------------------------- signals
     @property
     def name(self) -> str:

@@ -120,8 +120,10 @@ def plot_gain_maps(an, fig=None):
     return fig
 
 
-def write_coupling_figures(an, directory, *, step_time: float = 3.0) -> list:
+def write_coupling_figures(an, directory, *, step_time: float = 3.0, only=None) -> list:
     """All coupling figures of a `CouplingAnalysis` into ``directory``; returns the stems written.
+
+    ``only``: a collection of stems to write (default all); the others are not even drawn.
 
     nyquist_before / nyquist_after_<scaling> (paper 000 Figs 2, 5; paper 001 Fig. 12),
     condition_number (paper 000 Figs 3-4), perron_root_db (Fig. 6), rga_number (Fig. 9),
@@ -135,19 +137,26 @@ def write_coupling_figures(an, directory, *, step_time: float = 3.0) -> list:
         save_figure(fig, directory, stem)
         stems.append(stem)
 
+    def want(stem):
+        return only is None or stem in only
+
     single = an.G.shape[0] == 1
     outs, ins = an.output_labels, an.input_labels
-    save(plot_gain_maps(an), "gain_maps")
+    if want("gain_maps"):
+        save(plot_gain_maps(an), "gain_maps")
     if not single:
-        save(plot_nyquist_array(an.G, outs, ins, title=f"Nyquist array with Gershgorin discs, before scaling "
-                                f"({an.plant} plant)"), "nyquist_before")
+        if want("nyquist_before"):
+            save(plot_nyquist_array(an.G, outs, ins, title=f"Nyquist array with Gershgorin discs, before "
+                                    f"scaling ({an.plant} plant)"), "nyquist_before")
         for name, sc in an.scalings.items():
+            if not want(f"nyquist_after_{name}"):
+                continue
             so, si = sc.scaled_labels()
             save(plot_nyquist_array(an.scaled(name), so, si, title=f"Nyquist array with Gershgorin discs after "
                                     f"{name.replace('_', '-')} scaling at {an.omega0:g} rad/s"),
                  f"nyquist_after_{name}")
         d = an._frequency_dict()
-        if "condition_number" in d:
+        if "condition_number" in d and want("condition_number"):
             label = {"unscaled": "unscaled (2-norm)", "edmunds": "Edmunds (2-norm)", "one_norm": "one-norm (2-norm)",
                      "perron_frobenius": "Perron-Frobenius (2-norm)",
                      "bauer_optimal_inf_norm": "Bauer optimum rho(|G||G^-1|) (inf-norm)"}
@@ -159,19 +168,19 @@ def write_coupling_figures(an, directory, *, step_time: float = 3.0) -> list:
                 fig.axes[0].loglog(mc["omega"], mc["value"], "k.", ms=4, label="minimised gamma* (2-norm, S&P A.3.5)")
                 fig.axes[0].legend(fontsize=7)
             save(fig, "condition_number")
-        if "perron_root_db" in d:
+        if "perron_root_db" in d and want("perron_root_db"):
             save(plot_vs_frequency(an.omega, {"20 log10 rho(|G_d^-1| |G|)": d["perron_root_db"]},
                                    ylabel="Perron-Frobenius eigenvalue (dB)", logy=False,
                                    title="Perron-Frobenius eigenvalue\n(below 6.02 dB the plant can be scaled "
                                    "to diagonal dominance)", hline=20 * np.log10(2.0), hline_label="6.02 dB"),
                  "perron_root_db")
-        if "rga_number" in d:
+        if "rga_number" in d and want("rga_number"):
             save(plot_vs_frequency(an.omega, {"before reordering (identity pairing)": d["rga_number"]["identity_pairing"],
                                               "after Edmunds reordering": d["rga_number"]["edmunds_pairing"]},
                                    ylabel="RGA number", title="RGA number against frequency"
                                    + ("" if an.invertible else "\n(pseudo-inverse RGA: the plant is rank-deficient)")),
                  "rga_number")
-        if "block_offdiagonal_gain" in d:
+        if "block_offdiagonal_gain" in d and want("block_dominance"):
             b = d["block_offdiagonal_gain"]
             eb = [[an.scalings["edmunds"].scaled_labels()[0][i] for i in blk] for blk in an.scalings["edmunds"].blocks]
             save(plot_vs_frequency(an.omega, {f"before, blocks {b['before_blocks']}": np.maximum(b["before"], 1e-300),
@@ -179,7 +188,7 @@ def write_coupling_figures(an, directory, *, step_time: float = 3.0) -> list:
                                    ylabel="max off-diagonal block gain sigma_max(G_IJ)",
                                    title="Block diagonal dominance before and after Edmunds scaling"),
                  "block_dominance")
-        if an.sys is not None and "edmunds" in an.scalings:
+        if an.sys is not None and "edmunds" in an.scalings and want("step_scaled"):
             import control
 
             sc = an.scalings["edmunds"]

@@ -1,0 +1,229 @@
+"""`rovlab reproduce`: run the papers' studies and write the report folder.
+
+DIR/index.html         the report (opens from disk, no server; figures as files beside it)
+DIR/REPRODUCTION.md    every number of the paper beside rovlab's, the difference and why
+DIR/results.json       the numbers (same seed -> byte-identical file)
+DIR/timings.json       stage -> seconds (kept apart so results.json stays reproducible)
+DIR/figures/*.png|pdf  DIR/tables/*.csv
+
+The folder is built under a temporary name and moved into place only when every stage has
+finished (`rovlab.io_atomic.atomic_directory`), so an interrupted run leaves nothing that looks
+complete.
+"""
+
+from __future__ import annotations
+
+import csv
+import html
+import time
+from pathlib import Path
+from typing import Callable
+
+import rovlab
+from rovlab.errors import InputError, RovlabError
+from rovlab.io_atomic import atomic_directory, atomic_write_json, check_output_directory
+
+PAPERS = {
+    "paper001": "Chin, Lau, Low, Seet: Dynamic modelling and cascaded controller design of a "
+                "low-speed maneuvering ROV (RRC ROV II)",
+    "paper000": "Chin et al.: Decentralized model predictive control of the RRC ROV with design scaling",
+}
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return str(v)
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _diff(r) -> str:
+    d = r.get("difference_percent")
+    return "-" if d is None else f"{d:+.1f} %"
+
+
+def _clean(obj):
+    """Non-finite floats -> strings, for JSON."""
+    import math
+
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return str(obj)
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
+        try:
+            return _clean(obj.item())
+        except (TypeError, ValueError):
+            return obj
+    return obj
+
+
+def _write_csv(path: Path, rows: list) -> None:
+    cols: list = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=cols, lineterminator="\n")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: _fmt_csv(r.get(k)) for k in cols})
+
+
+def _fmt_csv(v):
+    if isinstance(v, float):
+        return repr(v)
+    return "" if v is None else v
+
+
+def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None = None, seed: int = 0,
+              progress: Callable[[int, int, str], None] | None = None) -> dict:
+    """Run the studies and write the report folder ``out`` (see the module docstring).
+
+    Parameters
+    ----------
+    out : path of the report folder (replaced only if rovlab wrote it)
+    vehicle_path : vehicle file (default: the shipped RRC ROV II)
+    quick : short horizons and coarse grids (CI)
+    only : "paper000" | "paper001" | None (both)
+    seed : seed of the measurement noise in the simulation studies
+    progress : ``progress(done, total, stage_title)`` called before each stage and at the end
+
+    Returns
+    -------
+    dict : the content of results.json
+    """
+    from rovlab.model.vehicle import Vehicle
+    from rovlab.studies import paper001
+
+    if only not in (None, "paper000", "paper001"):
+        raise InputError(f"--only: {only!r}; choose paper000 or paper001")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"--seed: {seed!r} must be a whole number >= 0")
+    check_output_directory(out)
+    vehicle = Vehicle.from_file(vehicle_path)
+    stages = list(paper001.STAGES) if only in (None, "paper001") else []
+    total = len(stages)
+    results = {"rovlab_version": rovlab.__version__, "vehicle": vehicle.name,
+               "vehicle_sha256": vehicle.sha256, "seed": seed, "quick": bool(quick)}
+    timings: dict = {}
+    errors: dict = {}
+    sections = []
+    with atomic_directory(out) as tmp:
+        figs = tmp / "figures"
+        tables = tmp / "tables"
+        figs.mkdir()
+        tables.mkdir()
+        ctx = paper001.StudyContext(vehicle=vehicle, figures=figs, quick=quick, seed=seed)
+        p1: dict = {}
+        for i, st in enumerate(stages):
+            if progress:
+                progress(i, total, st.title)
+            t0 = time.perf_counter()
+            try:
+                so = st.run(ctx)
+            except RovlabError as exc:
+                # one stage that cannot be done for this vehicle (a design condition fails, a part
+                # is missing) is reported, and the others still run
+                so = paper001.StageOutput({}, text=f"**Stage failed**: {exc}")
+                errors[f"paper001.{st.key}"] = str(exc)
+            timings[f"paper001.{st.key}"] = time.perf_counter() - t0
+            p1.update(so.results)
+            for name, rows in so.tables.items():
+                if rows:
+                    _write_csv(tables / f"{name}.csv", rows)
+            sections.append(("paper001", st, so))
+        if stages:
+            results["paper001"] = p1
+        if only in (None, "paper000"):
+            results["paper000"] = {"status": "not yet reproduced",
+                                   "reason": "paper 000's study (scaling comparison, MPC against PID, "
+                                             "fuzzy, SMC and P-PI, Table 1, sweeps, robust analysis) "
+                                             "arrives with its own issue"}
+        if errors:
+            results["errors"] = errors
+        if progress:
+            progress(total, total, "writing the report")
+        results = _clean(results)
+        atomic_write_json(tmp / "results.json", results)
+        atomic_write_json(tmp / "timings.json", {k: round(v, 3) for k, v in timings.items()}
+                          | {"total": round(sum(timings.values()), 3)})
+        (tmp / "REPRODUCTION.md").write_text(_markdown(results, sections, quick))
+        (tmp / "index.html").write_text(_html(results, sections, quick))
+    return results
+
+
+# ------------------------------------------------------------------------------ REPRODUCTION.md
+def _markdown(results, sections, quick) -> str:
+    L = [f"# Reproduction report (rovlab {results['rovlab_version']})", "",
+         f"Vehicle: **{results['vehicle']}** (sha256 {results['vehicle_sha256'][:12]}...), seed "
+         f"{results['seed']}{', QUICK mode: short horizons and coarse grids' if quick else ''}.", "",
+         "Every row puts a number the paper prints beside rovlab's, with the difference and its "
+         "explanation.  `-` means the paper gives no number (shown only graphically or lost in "
+         "the extraction).", ""]
+    if "paper000" in results and results["paper000"].get("status") == "not yet reproduced":
+        L += ["## Paper 000", "", f"*{PAPERS['paper000']}*", "",
+              f"Not yet reproduced: {results['paper000']['reason']}.", ""]
+    if sections:
+        L += ["## Paper 001", "", f"*{PAPERS['paper001']}*", ""]
+    for _, st, so in sections:
+        L += [f"### {st.title}", ""]
+        if so.text:
+            L += [so.text, ""]
+        if so.comparisons:
+            L += ["| quantity | paper | rovlab | difference | explanation |", "| --- | --- | --- | --- | --- |"]
+            for r in so.comparisons:
+                unit = f" ({r['unit']})" if r.get("unit") else ""
+                L.append(f"| {r['quantity']}{unit} | {_fmt(r['paper'])} | {_fmt(r['rovlab'])} | {_diff(r)} | "
+                         f"{r['explanation']} |")
+            L.append("")
+        for stem, cap in so.figures:
+            L.append(f"- figure: [{cap}](figures/{stem}.png)")
+        for name in so.tables:
+            L.append(f"- table: [tables/{name}.csv](tables/{name}.csv)")
+        L.append("")
+    return "\n".join(L)
+
+
+# ------------------------------------------------------------------------------ index.html
+_CSS = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}"
+        "table{border-collapse:collapse;margin:1em 0;font-size:90%}td,th{border:1px solid #ccc;"
+        "padding:3px 6px;vertical-align:top}th{background:#f0f0f0}img{max-width:100%;border:1px solid #ddd}"
+        "figure{margin:1em 0}figcaption{font-size:90%;color:#555}")
+
+
+def _html(results, sections, quick) -> str:
+    e = html.escape
+    H = ["<!DOCTYPE html>", "<html><head><meta charset='utf-8'>",
+         f"<title>rovlab reproduction: {e(results['vehicle'])}</title><style>{_CSS}</style></head><body>",
+         f"<h1>Reproduction report: {e(results['vehicle'])}</h1>",
+         f"<p>rovlab {e(results['rovlab_version'])}, seed {results['seed']}"
+         f"{' (quick mode)' if quick else ''}.  Numbers: <a href='results.json'>results.json</a>; "
+         "paper beside rovlab: <a href='REPRODUCTION.md'>REPRODUCTION.md</a>; tables in "
+         "<code>tables/</code>.</p>"]
+    if "paper000" in results and results["paper000"].get("status") == "not yet reproduced":
+        H += ["<h2>Paper 000</h2>", f"<p><i>{e(PAPERS['paper000'])}</i></p>",
+              f"<p>Not yet reproduced: {e(results['paper000']['reason'])}.</p>"]
+    if sections:
+        H += ["<h2>Paper 001</h2>", f"<p><i>{e(PAPERS['paper001'])}</i></p>"]
+    for _, st, so in sections:
+        H.append(f"<h3>{e(st.title)}</h3>")
+        if so.text:
+            H.append(f"<p>{e(so.text)}</p>")
+        if so.comparisons:
+            H.append("<table><tr><th>quantity</th><th>paper</th><th>rovlab</th><th>difference</th>"
+                     "<th>explanation</th></tr>")
+            for r in so.comparisons:
+                unit = f" ({r['unit']})" if r.get("unit") else ""
+                H.append(f"<tr><td>{e(r['quantity'] + unit)}</td><td>{e(_fmt(r['paper']))}</td>"
+                         f"<td>{e(_fmt(r['rovlab']))}</td><td>{e(_diff(r))}</td><td>{e(r['explanation'])}</td></tr>")
+            H.append("</table>")
+        for stem, cap in so.figures:
+            H.append(f"<figure><img src='figures/{e(stem)}.png' alt='{e(cap)}'>"
+                     f"<figcaption>{e(cap)} (<a href='figures/{e(stem)}.pdf'>PDF</a>)</figcaption></figure>")
+    H.append("</body></html>")
+    return "\n".join(H) + "\n"

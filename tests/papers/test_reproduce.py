@@ -1,0 +1,113 @@
+"""`rovlab reproduce --quick` end to end: every output exists and parses, and the claims that
+can be checked at quick size hold.
+
+Checked here: the H-infinity closed-loop norm is within gamma and the reduced order is 20; the
+Edmunds blocks at 2 rad/s are the paper's up to its q/r labels; strip theory reproduces
+M_qdot = 6.23 within 1 %; the tether's end force is positive and below the cable's weight;
+Table 2's spreads are finite and PD only has the largest depth spread (the paper's ranking in
+z); the same seed gives a byte-identical results.json; a failing run leaves no report folder.
+"""
+
+import csv
+import json
+import re
+
+import numpy as np
+import pytest
+
+from rovlab.cli import main
+
+ETA = ("x", "y", "z", "phi", "theta", "psi")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep") / "quick"
+    assert main(["reproduce", "--quick", "--seed", "3", "--out", str(out)]) == 0
+    return out
+
+
+def test_every_output_exists_and_parses(report):
+    for f in ("index.html", "REPRODUCTION.md", "results.json", "timings.json"):
+        assert (report / f).stat().st_size > 0
+    res = json.loads((report / "results.json").read_text())
+    timings = json.loads((report / "timings.json").read_text())
+    assert {k.split(".")[1] for k in timings if k != "total"} == {
+        "added_mass", "drag", "thrusters", "tether", "linear_validation", "coupling", "hinf", "table2"}
+    html = (report / "index.html").read_text()
+    imgs = re.findall(r"src='(figures/[^']+\.png)'", html)
+    assert len(imgs) >= 10
+    for img in imgs:
+        assert (report / img).stat().st_size > 0
+        assert (report / img.replace(".png", ".pdf")).stat().st_size > 0
+    md = (report / "REPRODUCTION.md").read_text()
+    for link in re.findall(r"\]\(((?:figures|tables)/[^)]+)\)", md):
+        assert (report / link).exists(), link
+    tables = list((report / "tables").glob("*.csv"))
+    assert {t.stem for t in tables} >= {"added_mass", "table2", "hinf_reduction", "tether_force"}
+    for t in tables:
+        rows = list(csv.DictReader(t.open()))
+        assert rows and all(len(r) == len(rows[0]) for r in rows)
+    assert res["paper000"]["status"] == "not yet reproduced" and "Paper 000" in md
+
+
+def test_results_json_has_the_required_keys_and_claims(report):
+    res = json.loads((report / "results.json").read_text())
+    assert res["seed"] == 3 and res["vehicle"] == "RRC ROV II" and res["rovlab_version"]
+    p = res["paper001"]
+    am = p["added_mass"]
+    assert set(am) == {"X_udot", "Y_vdot", "Z_wdot", "K_pdot", "M_qdot", "N_rdot"}
+    assert abs(am["M_qdot"]["rovlab"] - 6.23) / 6.23 < 0.01
+    e = p["edmunds"]
+    assert e["omega0"] == 2.0 and len(e["output_order"]) == 6 and len(e["input_order"]) == 6
+    swap = {"q": "r", "r": "q"}
+    paper_blocks = [{"p", "v", "q"}, {"u", "r", "w"}]
+    ours = [set(b) for b in e["blocks"]]
+    assert sorted(map(sorted, ours)) == sorted(sorted(swap.get(x, x) for x in b) for b in paper_blocks)
+    h = p["hinf"]
+    assert h["closed_loop_hinf_norm"] <= h["gamma"] * (1 + 1e-6)
+    assert h["order_reduced"] == 20 < h["order_full"]
+    fz = p["tether"]["fz_at_20m_drift"]
+    assert 0 < fz < 300.0  # a hanging cable's end carries part of its weight (300 N)
+    t2 = p["table2"]
+    assert set(t2) == {"PD-Hinf", "PD-LQG/LTR", "PD"}
+    for row in t2.values():
+        assert set(row) == set(ETA) and all(np.isfinite(v) and v >= 0 for v in row.values())
+    assert t2["PD"]["z"] > max(t2["PD-Hinf"]["z"], t2["PD-LQG/LTR"]["z"])
+
+
+def test_same_seed_gives_a_byte_identical_results_json(report, tmp_path):
+    again = tmp_path / "again"
+    assert main(["reproduce", "--quick", "--seed", "3", "--out", str(again)]) == 0
+    assert (again / "results.json").read_bytes() == (report / "results.json").read_bytes()
+
+
+def test_a_failing_run_leaves_no_report_and_bad_options_exit_2(tmp_path, monkeypatch):
+    from rovlab.studies import paper001
+
+    def boom(ctx):
+        raise RuntimeError("interrupted")
+
+    monkeypatch.setattr(paper001, "STAGES", (paper001.STAGES[1], paper001.Stage("x", "x", boom)))
+    out = tmp_path / "broken"
+    with pytest.raises(RuntimeError):
+        main(["reproduce", "--quick", "--out", str(out)])
+    assert not out.exists() and not list(tmp_path.iterdir())
+    assert main(["reproduce", "--only", "paper002", "--out", str(tmp_path / "b")]) == 2
+    assert main(["reproduce", "--vehicle", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "c")]) == 2
+
+
+def test_a_stage_that_cannot_be_done_is_reported_and_the_others_run(tmp_path, monkeypatch):
+    from rovlab.errors import DesignError
+    from rovlab.studies import paper001
+
+    def cannot(ctx):
+        raise DesignError("no gamma below the limit")
+
+    monkeypatch.setattr(paper001, "STAGES", (paper001.STAGES[1], paper001.Stage("hinf", "H-inf", cannot)))
+    out = tmp_path / "partial"
+    assert main(["reproduce", "--quick", "--only", "paper001", "--out", str(out)]) == 2
+    res = json.loads((out / "results.json").read_text())
+    assert res["errors"] == {"paper001.hinf": "no gamma below the limit"}
+    assert "drag" in res["paper001"]
+    assert "Stage failed" in (out / "REPRODUCTION.md").read_text()
