@@ -335,16 +335,16 @@ def simulate(
     thruster_model: Optional[str] = typer.Option(None, help="static | first_order | dc_motor (default: the file's)."),
     scenario: str = typer.Option("station-keeping-step", help="Scenario: station-keeping-step | current | tether-drift, or a .toml/.json file of Scenario fields; the options below override it."),
     duration: Optional[float] = typer.Option(None, help="Simulated time (s); default the scenario's (60)."),
-    dt: float = typer.Option(0.01, help="RK4 step (s)."),
-    controller_dt: float = typer.Option(0.01, help="Controller sample time (s), a multiple of --dt."),
-    setpoint: Optional[str] = typer.Option(None, help="Station-keeping pose x,y,z,phi,theta,psi (m, rad); default 1,1,0.5,0,0,0.5."),
+    dt: Optional[float] = typer.Option(None, help="RK4 step (s); default the scenario's (0.01)."),
+    controller_dt: Optional[float] = typer.Option(None, help="Controller sample time (s), a multiple of --dt; default the scenario's (0.01)."),
+    setpoint: Optional[str] = typer.Option(None, help="Station-keeping pose x,y,z,phi,theta,psi (m, rad); default the scenario's (presets: 1,1,0.5,0,0,0.5)."),
     current: Optional[str] = typer.Option(None, help="Current SPEED,ATTACK,SIDESLIP (m/s, deg, deg)."),
     tether: Optional[bool] = typer.Option(None, "--tether/--no-tether", help="Apply the tether force (default: the scenario's)."),
-    tether_model: str = typer.Option("fit", help="fit (cubic fit, compiled) | solver (catenary each sample)."),
+    tether_model: Optional[str] = typer.Option(None, help="fit (cubic fit, compiled) | solver (catenary each sample); default the scenario's (fit)."),
     boat_drift: Optional[str] = typer.Option(None, help="Boat drift dx,dy (m), reached linearly over --drift-time."),
     drift_time: Optional[float] = typer.Option(None, help="Time for the boat to reach its drift (s)."),
-    noise: float = typer.Option(0.0, help="Measurement noise standard deviation on every signal."),
-    seed: int = typer.Option(0, help="Noise seed."),
+    noise: Optional[float] = typer.Option(None, help="Measurement noise standard deviation on every signal (default the scenario's: none)."),
+    seed: Optional[int] = typer.Option(None, help="Noise seed (default the scenario's: 0)."),
     formats: str = typer.Option("nc,csv,mat", help="Result formats: any of nc, csv, mat."),
     out: Path = typer.Option(..., help="Output folder (written only when complete)."),
 ):
@@ -365,13 +365,13 @@ def simulate(
         eta_ref=None if setpoint is None else tuple(_floats(setpoint, 6, "--setpoint")),
         current=None if current is None else _current(current), tether=tether, tether_model=tether_model,
         boat_drift=None if boat_drift is None else tuple(_floats(boat_drift, 2, "--boat-drift")),
-        drift_time=drift_time, noise_std=(noise,) * 12, seed=seed,
+        drift_time=drift_time, noise_std=None if noise is None else (noise,) * 12, seed=seed,
         name="open-loop" if controller == "open-loop" else None)
     v = _load(vehicle, thruster_model)
     if sc.tether:
         from rovlab.sim.tether import with_tether
 
-        if tether_model == "fit":
+        if sc.tether_model == "fit":
             v = with_tether(v)
     n = v.n_thrusters
     if controller in _CLOSED_LOOP:
@@ -379,7 +379,7 @@ def simulate(
 
         if thrust or voltage:
             raise InputError("--thrust/--voltage are for --controller open-loop")
-        ctrl = build_controller(controller, v, controller_dt)
+        ctrl = build_controller(controller, v, sc.controller_dt)
     elif controller == "open-loop":
         if (thrust is None) == (voltage is None):
             raise InputError("--controller open-loop needs exactly one of --thrust or --voltage")

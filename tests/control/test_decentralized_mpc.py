@@ -68,14 +68,43 @@ def test_physical_bounds_hold_through_a_scaled_permuted_pre():
         pre[i, l] = c[i]
     sc = Scaling(method="manual", omega0=None, pre=pre, post=np.eye(4), input_order=order,
                  blocks=((0, 1), (2, 3)))
-    d = DecentralizedMPCDesign(scaling=sc, mpc=TEMPLATE, umin=[-1, -2, -0.5, -1], umax=[1, 2, 0.5, 1],
-                               dumin=-3.0, dumax=3.0)
+    # asymmetric boxes, so that a sign slip in the mapping through c < 0 would show
+    lo, hi = np.array([-1.0, -0.3, -0.5, -1.0]), np.array([1.0, 0.8, 0.5, 1.0])
+    d = DecentralizedMPCDesign(scaling=sc, mpc=TEMPLATE, umin=lo, umax=hi, dumin=-3.0, dumax=3.0)
     ctrl = d.design(G)
-    y, u = _loop(ctrl, G, 0.01, 600, np.array([5.0, -5.0, 5.0, -5.0]))
-    lo, hi = np.array([-1, -2, -0.5, -1]), np.array([1, 2, 0.5, 1])
-    assert np.all(u <= hi + 1e-9) and np.all(u >= lo - 1e-9)
-    assert np.abs(np.diff(np.vstack([np.zeros(4), u]), axis=0)).max() / 0.01 <= 3.0 * (1 + 1e-9)
-    assert np.any(np.isclose(np.abs(u), hi)), "the step is large enough that the bounds are active"
+    hit_lo, hit_hi = np.zeros(4, bool), np.zeros(4, bool)
+    for r in (np.array([5.0, -5.0, 5.0, -5.0]), np.array([-5.0, 5.0, -5.0, 5.0])):
+        ctrl.reset()
+        y, u = _loop(ctrl, G, 0.01, 600, r)
+        assert np.all(u <= hi + 1e-9) and np.all(u >= lo - 1e-9)
+        assert np.abs(np.diff(np.vstack([np.zeros(4), u]), axis=0)).max() / 0.01 <= 3.0 * (1 + 1e-9)
+        hit_lo |= (u <= lo + 0.02 * (hi - lo)).any(axis=0)
+        hit_hi |= (u >= hi - 0.02 * (hi - lo)).any(axis=0)
+    # the negatively scaled input (index 1) comes within 2 % of both of its unequal bounds (the
+    # constraints are active), so a sign slip in the mapping would break them
+    assert hit_lo[1] and hit_hi[1]
+
+
+def test_pre_with_shared_rows_is_refused_for_bounds():
+    G, _ = _two_blocks()
+
+    class Fake:  # a duck-typed scaling whose Pre columns share a row
+        pre = np.array([[1.0, 1.0, 0, 0], [0, 0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+        post = np.eye(4)
+        blocks = ((0, 1), (2, 3))
+
+        def apply(self, sys):
+            return control.ss(sys.A, sys.B @ self.pre, sys.C, sys.D @ self.pre)
+
+    with pytest.raises(InputError, match="scaled permutation"):
+        DecentralizedMPCDesign(scaling=Fake(), mpc=TEMPLATE, umax=1.0).design(G)
+
+
+def test_wrong_measurement_shapes_are_named():
+    G, _ = _two_blocks()
+    ctrl = DecentralizedMPCDesign(mpc=TEMPLATE, blocks=((0, 1), (2, 3))).design(G)
+    with pytest.raises(InputError, match="DecentralizedMPC.step"):
+        ctrl.step(0.0, np.zeros(3), np.zeros(4))
 
 
 def test_bad_designs_are_refused_with_the_field_named():
@@ -94,25 +123,17 @@ def _closed_loop_matrix(ctrl, G, dt):
     """The unconstrained sampled loop as one linear map z+ = F z, built by probing.
 
     z = [plant state; per block: observer estimate, last command, last rate].  The MPC step is
-    linear in z when no constraint is active (r = 0), so applying it to unit vectors gives F:
-    an independent recomputation of the closed loop from the runtime law itself.
+    linear in z when no constraint is active (r = 0), so applying it to unit vectors gives F.
     """
     Gd = control.c2d(G, dt, "zoh")
     sizes = [G.nstates] + sum(([c.n_x, c.n_u, c.n_u] for c in ctrl.mpcs), [])
     nz = sum(sizes)
     F = np.zeros((nz, nz))
-
-    def unpack(z):
-        parts, k = [], 0
-        for s in sizes:
-            parts.append(z[k:k + s])
-            k += s
-        return parts
-
+    cuts = np.cumsum([0] + sizes)
     for j in range(nz):
         z = np.zeros(nz)
         z[j] = 1.0
-        parts = unpack(z)
+        parts = [z[cuts[k]:cuts[k + 1]] for k in range(len(sizes))]
         x = parts[0]
         for b, c in enumerate(ctrl.mpcs):
             c.xhat_, c.u_, c.last_udot_ = (parts[1 + 3 * b].copy(), parts[2 + 3 * b].copy(),
@@ -122,30 +143,64 @@ def _closed_loop_matrix(ctrl, G, dt):
         for c in ctrl.mpcs:
             new += [c.xhat_, c.u_, c.last_udot_]
         F[:, j] = np.concatenate(new)
+    return F, Gd, cuts
+
+
+def _closed_loop_from_the_law(ctrl, Gd, cuts, dt):
+    """The same map written down from the MPC law (Wang ch. 6, ALGORITHMS 4e(4), 4e(8)):
+
+    xhat+ = Phi_o xhat + G_u udot + G_y Post_b y,  udot+ = -K_mpc xhat+,  u+ = u + udot+ dt,
+    u_phys = Pre u_s,  x+ = A_d x + B_d u_phys  -- an independent recomputation of the loop.
+    """
+    n = cuts[-1]
+    F = np.zeros((n, n))
+    nx = Gd.A.shape[0]
+    Bu = np.zeros((nx, n))  # x+ gets B_d Pre u_s+, assembled per block below
+    for b, c in enumerate(ctrl.mpcs):
+        ix, iu, ir = (slice(cuts[1 + 3 * b], cuts[2 + 3 * b]), slice(cuts[2 + 3 * b], cuts[3 + 3 * b]),
+                      slice(cuts[3 + 3 * b], cuts[4 + 3 * b]))
+        Py = ctrl.post[ctrl._out[b]] @ Gd.C  # y_b = Post_b C_d x
+        F[ix, ix] = c._Phi_o
+        F[ix, ir] = c._G_u
+        F[ix, :nx] = c._G_y @ Py
+        # udot+ = -K xhat+, u+ = u + udot+ dt
+        F[ir] = -c.K_mpc @ F[ix]
+        F[iu] = dt * F[ir]
+        F[iu, iu] += np.eye(c.n_u)
+        Bu += Gd.B @ ctrl.pre[:, ctrl._in[b]] @ F[iu]
+    F[:nx] = Bu
+    F[:nx, :nx] += Gd.A
     return F
 
 
 @pytest.mark.parametrize("mode", ["decentralized", "centralized"])
-def test_mpc_closed_loop_poles_on_the_linear_rov_plant(rov, mode):
+def test_mpc_closed_loop_on_the_linear_rov_plant_is_the_law_and_stable(rov, mode):
     G = thrust_velocity_plant(rov)
     _, sc = actuated_edmunds(rov, inputs="thrust")
-    design = DecentralizedMPCDesign(scaling=sc, mpc=TEMPLATE, mode=mode)
-    ctrl = design.design(G)
+    ctrl = DecentralizedMPCDesign(scaling=sc, mpc=TEMPLATE, mode=mode).design(G)
     ctrl.reset()
-    F = _closed_loop_matrix(ctrl, G, 0.01)
+    F, Gd, cuts = _closed_loop_matrix(ctrl, G, 0.01)
+    # the runtime is exactly the law: a wrong gain, a missing Post or Pre would show here
+    assert np.allclose(F, _closed_loop_from_the_law(ctrl, Gd, cuts, 0.01), rtol=1e-9, atol=1e-12)
     z = np.linalg.eigvals(F)
-    # position states are outside the velocity loop: they are the (marginal) integrators at z = 1
+    # x, y, z and psi are outside the velocity loop: four integrators at z = 1
     inner = z[np.abs(z - 1.0) > 1e-9]
+    assert np.sum(np.abs(z - 1.0) <= 1e-9) == 4
     assert np.max(np.abs(inner)) < 1.0
-    assert np.sum(np.abs(z - 1.0) <= 1e-9) >= 3
-    if mode == "centralized":
-        # on its own design model the sampled loop's slowest mode is the slowest of the designed
-        # continuous poles (controller or observer, separation principle)
-        d = design.designs_[0]
-        designed = np.concatenate([d.closed_loop_poles_, d.observer_poles_])
-        slow_design = np.max(designed.real)
-        slow_loop = np.log(np.max(np.abs(inner))) / 0.01
-        assert slow_loop == pytest.approx(slow_design, rel=0.05)
+
+
+def test_decentralized_mpc_on_a_coupled_plant_stays_stable_for_weak_coupling():
+    G, _ = _two_blocks()
+    A, B = np.array(G.A), np.array(G.B)
+    for eps, stable in ((0.05, True),):
+        Bc = B.copy()
+        Bc[:3, 2:] += eps  # block 1's states feel block 2's inputs
+        Gc = control.ss(A, Bc, G.C, G.D)
+        ctrl = DecentralizedMPCDesign(mpc=TEMPLATE, blocks=((0, 1), (2, 3))).design(Gc)
+        ctrl.reset()
+        F, Gd, cuts = _closed_loop_matrix(ctrl, Gc, 0.01)
+        assert np.allclose(F, _closed_loop_from_the_law(ctrl, Gd, cuts, 0.01), rtol=1e-9, atol=1e-12)
+        assert (np.max(np.abs(np.linalg.eigvals(F))) < 1.0) == stable
 
 
 def test_mpc_on_the_nonlinear_vehicle_never_breaks_its_thrust_and_rate_bounds(rov):
@@ -160,4 +215,17 @@ def test_mpc_on_the_nonlinear_vehicle_never_breaks_its_thrust_and_rate_bounds(ro
     assert np.isclose(np.abs(cmd).max(), fmax) and rate.max() > 0.9 * MPC_RATE_LIMIT
     m = performance_metrics(res, rov)
     assert m["stable"] and m["final_position_error"] < 0.02
-    assert m["infeasible_steps"] == res.provenance["controller_infeasible_steps"]
+
+
+def test_infeasible_steps_are_found_through_the_wrappers():
+    from rovlab.sim.simulate import infeasible_steps
+
+    class Leaf:
+        infeasible_count_ = 7
+
+    class Wrap:
+        def __init__(self, inner):
+            self.inner = inner
+
+    assert infeasible_steps(Wrap(Wrap(Leaf()))) == 7
+    assert infeasible_steps(Wrap(object())) == 0

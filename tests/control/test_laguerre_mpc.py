@@ -356,3 +356,14 @@ def test_step_rejects_bad_reference_shape():
     ctrl = _constrained().design(PLANT)
     with pytest.raises(InputError, match="r"):
         ctrl.step(0.0, np.zeros(2), np.zeros(3))
+
+
+@pytest.mark.parametrize("ctimes", [(0.5,), (0.0, 0.3)])
+def test_applied_rate_never_exceeds_its_bound(ctimes):
+    # constraint instants without tau = 0 leave the first sample's rate to the law; the runtime
+    # still never applies more than the actuator's rate bound
+    ctrl = _constrained(constraint_times=ctimes, umin=None, umax=None).design(PLANT)
+    U, _, _, _ = _simulate(ctrl, 2.0, r=5 * R_SP)
+    rate = np.abs(np.diff(np.vstack([np.zeros(2), U]), axis=0)) / ctrl.dt
+    assert rate.max() <= 3.0 * (1 + 1e-12)
+    assert rate.max() > 2.9  # the bound is reached: the step asks for more

@@ -74,3 +74,31 @@ def test_scenario_presets_and_files(tmp_path):
     f.write_text('duration = -1\n')
     with pytest.raises(Exception, match=r"sc.toml: scenario.duration"):
         load_scenario(str(f))
+
+
+def test_a_scenario_file_keeps_its_values_unless_an_option_is_given(tmp_path):
+    f = tmp_path / "sc.toml"
+    f.write_text('duration = 2.0\ndt = 0.005\ncontroller_dt = 0.02\nseed = 7\n'
+                 'noise_std = [0.001, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]\n')
+    out = tmp_path / "run"
+    assert main(["simulate", "--scenario", str(f), "--formats", "nc", "--out", str(out)]) == 0
+    sc = json.loads(json.loads((out / "summary.json").read_text())["provenance"]["scenario_json"])
+    assert (sc["dt"], sc["controller_dt"], sc["seed"], sc["noise_std"][0]) == (0.005, 0.02, 7, 0.001)
+    out2 = tmp_path / "run2"
+    assert main(["simulate", "--scenario", str(f), "--seed", "3", "--formats", "nc", "--out", str(out2)]) == 0
+    sc2 = json.loads(json.loads((out2 / "summary.json").read_text())["provenance"]["scenario_json"])
+    assert sc2["seed"] == 3 and sc2["dt"] == 0.005
+
+
+@pytest.mark.parametrize("line", ["duration = inf", 'x0 = "abc"', "eta_ref0 = [1, 2]", 'drift_time = "x"',
+                                  'tether = "false"', "seed = 1.5", 'name = 7'])
+def test_bad_scenario_fields_exit_2_with_the_field_named(tmp_path, line):
+    f = tmp_path / "sc.toml"
+    f.write_text(line + "\n")
+    field = line.split(" ")[0]
+    from rovlab.errors import InputError
+    from rovlab.sim.scenario import load_scenario
+
+    with pytest.raises(InputError, match=rf"sc.toml: .*{field}"):
+        load_scenario(str(f))
+    assert main(["simulate", "--scenario", str(f), "--out", str(tmp_path / "o")]) == 2

@@ -11,7 +11,7 @@ memory is restored before every timed call, so every timed call is the same cons
 
 ``us_per_step_decentralized`` is the step of the controller ``rovlab simulate --controller mpc``
 runs: both Edmunds blocks {u, r} | {v, w} of the RRC ROV II thrust plant (16 states with the
-thruster lags; minimal block models of 10 and 6 states), each a Laguerre MPC (p = 2, N = 4,
+thruster lags; minimal block models of 8 and 4 states, 10 and 6 with the MPC's augmentation), each a Laguerre MPC (p = 2, N = 4,
 Tp = 3 s) with |f| <= 70 N and |df/dt| <= 200 N/s, Pre/Post in the loop, taken at a step where a
 block's QP is active.
 

@@ -154,7 +154,10 @@ class DecentralizedMPCDesign:
         # physical bounds -> bounds on the scaled inputs (monomial Pre)
         bounds = {f: _vector(getattr(self, f), m, f) for f in _BOUND_FIELDS}
         nz = pre != 0
-        monomial = bool(np.all(nz.sum(axis=0) == 1))
+        # a scaled permutation: one nonzero per column AND per row (columns sharing a row would
+        # add up past the bound)
+        monomial = bool(pre.shape[0] == pre.shape[1] and np.all(nz.sum(axis=0) == 1)
+                        and np.all(nz.sum(axis=1) == 1))
         if any(b is not None for b in bounds.values()) and not monomial:
             raise InputError(f"{own}: physical bounds map to box bounds on the scaled inputs only for "
                              "a Pre with one nonzero per column (a scaled permutation)")
@@ -206,7 +209,8 @@ class DecentralizedMPC:
     Attributes
     ----------
     mpcs : list of LaguerreMPC, one per block.
-    infeasible_count_ : int, block-steps whose hard constraints could not be met.
+    infeasible_count_ : int, block-samples (summed over the blocks) whose hard constraints could
+        not be met.
     last_status_ : tuple of the blocks' last QP statuses.
     """
 
@@ -233,8 +237,13 @@ class DecentralizedMPC:
         return tuple(c.last_status_ for c in self.mpcs)
 
     def step(self, t: float, y, r) -> np.ndarray:
-        ys = self.post @ np.asarray(y, float)
+        y = np.asarray(y, float)
         r = np.asarray(r, float)
+        q = self.post.shape[1]
+        if y.shape != (q,) or r.ndim not in (1, 2) or r.shape[-1] != q:
+            raise InputError(f"DecentralizedMPC.step: y of shape {y.shape} and r of shape {r.shape}; "
+                             f"expected ({q},) and ({q},) or (n_future, {q})")
+        ys = self.post @ y
         rs = r @ self.post.T  # works for (q,) and (n_future, q)
         us = self._us
         for c, i, o in zip(self.mpcs, self._in, self._out):

@@ -43,8 +43,10 @@ Decisions made here (documented because the papers do not fix them):
   ``"softened"``.  With ``soften=False``, or if that also fails, the best available command
   (DAQP: the unconstrained optimum; Hildreth: its compromise) is clipped, rate first, then
   amplitude, status ``"infeasible-fallback"``.  Both count in
-  ``infeasible_count_``.  In every case the applied command is clipped to ``[umin, umax]``
-  (an actuator cannot exceed its range), and ``last_udot_`` is the rate actually applied.
+  ``infeasible_count_``.  In every case the applied rate is clipped to ``[dumin, dumax]`` and
+  then the command to ``[umin, umax]`` (an actuator cannot exceed its range; the amplitude wins,
+  so only a start outside the box, ``reset(u0)``, can break the rate bound), and ``last_udot_``
+  is the rate actually applied.
 * *No condition on p.*  Wang's Sylvester form of the prediction needs ``-p_k`` not to be an
   eigenvalue of ``A - alpha I`` (ALGORITHMS 4e(3)); since Omega, Psi, the set-point weights and
   `LaguerreMPC.predict` all come from the exponential of the joint plant + network system, the
@@ -531,6 +533,7 @@ class LaguerreMPC:
         self._Psi = np.ascontiguousarray(Psi)
         self._neg_Oinv = np.ascontiguousarray(-Omega_inv)
         self._has_amp = bool(np.any(np.isfinite(umin)) or np.any(np.isfinite(umax)))
+        self._has_rate = bool(np.any(np.isfinite(dumin)) or np.any(np.isfinite(dumax)))
         self._nc = M.shape[0]
         bounds = np.concatenate([lo0[np.isfinite(lo0)], hi0[np.isfinite(hi0)]])
         # the unconstrained optimum counts as feasible within the QP's own primal tolerance
@@ -627,7 +630,6 @@ class LaguerreMPC:
         u_prev = self.u_
         status = "optimal"
         solved = False
-        clip_rate = False
         if self._nc:
             shift = self._Sel @ u_prev
             lo = self._lo0 - shift
@@ -638,15 +640,17 @@ class LaguerreMPC:
             if (Me - hi).max() > tol or (lo - Me).max() > tol:
                 solved = True
                 eta, status = self._solve_qp(f, eta, lo, hi)
-                # a softened solution may break the rate rows too; the rate bound is an
-                # actuator limit, so it is enforced on whatever the QP returned
-                clip_rate = status != "optimal"
         udot = self.L0T @ eta
-        if clip_rate:
+        if self._has_rate:
+            # the rate bound is an actuator limit: enforced on whatever the law produced (a
+            # softened QP, an optimum accepted within the QP tolerance, constraint instants
+            # without tau = 0); a no-op whenever the QP's own rows held
             udot = np.minimum(np.maximum(udot, self.dumin), self.dumax)
         u = u_prev + udot * self.dt
         if self._has_amp:
             u = np.minimum(np.maximum(u, self.umin), self.umax)
+            # amplitude wins over rate: only from a u_prev outside the box (reset(u0) beyond it)
+            # can this clip make the applied rate exceed its bound (documented above)
             udot = (u - u_prev) / self.dt
         if status != "optimal":
             self.infeasible_count_ += 1

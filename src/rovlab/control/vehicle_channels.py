@@ -63,6 +63,36 @@ class BodyFrameChannels:
         return tau
 
 
+class VelocityChannels:
+    """A velocity controller on the vehicle: ``inner.step(t, nu[dofs], nu_ref[dofs])``.
+
+    Paper 000 runs its MPC as a velocity controller (set points on u, v, w, r, no position loop);
+    this adapter gives it the vehicle's Controller protocol.  The commands are thrust demands
+    (``output_kind="thrust"``, the MPC's) or the generalised forces of ``dofs``.
+    """
+
+    def __init__(self, inner, dofs=DEFAULT_DOFS, name: str | None = None, output_kind: str = "thrust"):
+        if output_kind not in ("tau_c", "thrust"):
+            raise ValueError(f"output_kind {output_kind!r}")
+        self.inner, self.output_kind = inner, output_kind
+        self.dofs = tuple(int(d) for d in dofs)
+        self._idx = np.array(self.dofs)
+        self.name = name or getattr(inner, "name", type(inner).__name__)
+
+    def reset(self) -> None:
+        self.inner.reset()
+
+    def step(self, t, measurement, reference) -> np.ndarray:
+        y = np.asarray(measurement, float)[self._idx]
+        r = np.asarray(reference, float)[self._idx]
+        u = np.asarray(self.inner.step(t, y, r), float)
+        if self.output_kind == "thrust":
+            return u
+        tau = np.zeros(6)
+        tau[self._idx] = u
+        return tau
+
+
 class ScaledInner:
     """An inner controller designed on the scaled plant Post G Pre, run in physical units.
 

@@ -14,8 +14,8 @@ def performance_metrics(result, vehicle, *, settle_window: float = 5.0) -> dict:
     two_norm / inf_norm : per DOF, of the velocity error nu - nu_ref, the two-norm as
         sqrt(integral e^2 dt) (a continuous-time L2 norm, so it does not grow with the sample rate)
     std_pose : per pose DOF, the standard deviation over the run (paper 001 Table 2)
-    stable : the run did not diverge and the body velocities over the last ``settle_window``
-        seconds stay below 1e-2 (m/s, rad/s) with no growing trend
+    stable : the run did not diverge and the body-velocity error nu - nu_ref over the last
+        ``settle_window`` seconds stays below 1e-2 (m/s, rad/s) with no growing trend
     infeasible_steps : samples in which the MPC's constraints were infeasible (softened or
         clipped; `rovlab.sim.simulate.infeasible_steps`)
     constraint_violations : samples where a delivered thrust exceeds its limit (the model
@@ -29,8 +29,10 @@ def performance_metrics(result, vehicle, *, settle_window: float = 5.0) -> dict:
     F = result.groups["thrust"].values
     dF = np.diff(F, axis=0) / dt
     last = t >= t[-1] - settle_window
-    v_last = np.abs(X[last, 0:6]).max()
-    first_half = np.abs(X[last, 0:6][: max(1, last.sum() // 2)]).max()
+    # settled about the velocity reference (zero for station keeping, a set point for tracking)
+    e_last = X[last, 0:6] - ref[last, 0:6]
+    v_last = np.abs(e_last).max()
+    first_half = np.abs(e_last[: max(1, last.sum() // 2)]).max()
     stable = bool(np.isfinite(X).all() and v_last < 1e-2 and v_last <= 1.5 * first_half + 1e-6)
     fmax, fmin = vehicle.allocation.f_max, vehicle.allocation.f_min
     return {

@@ -66,10 +66,40 @@ class Scenario:
         def bad(f, m):
             raise InputError(f"scenario.{f}: {m}")
 
+        def number(f):
+            v = getattr(self, f)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) \
+                    or not np.isfinite(v):
+                bad(f, f"needs a finite number, got {v!r}")
+
+        for f_ in ("duration", "dt", "controller_dt", "t_step", "drift_time"):
+            number(f_)
         if not (self.duration > 0):
             bad("duration", f"must be > 0 s, got {self.duration}")
         if not (self.dt > 0):
             bad("dt", f"must be > 0 s, got {self.dt}")
+        if self.drift_time < 0:
+            bad("drift_time", f"must be >= 0 s, got {self.drift_time}")
+        if not isinstance(self.tether, (bool, np.bool_)):
+            bad("tether", f"must be true or false, got {self.tether!r}")
+        if not isinstance(self.name, str):
+            bad("name", f"must be a string, got {self.name!r}")
+        if not isinstance(self.meta, dict):
+            bad("meta", f"must be a table (dict), got {self.meta!r}")
+        for f_ in ("x0", "eta_ref0"):
+            v = getattr(self, f_)
+            if v is None:
+                continue
+            try:
+                a = np.asarray(v, float)
+            except (TypeError, ValueError):
+                bad(f_, f"needs numbers, got {v!r}")
+            if a.ndim != 1 or not np.isfinite(a).all():
+                bad(f_, f"needs a list of finite numbers, got {v!r}")
+            if f_ == "eta_ref0" and a.shape != (6,):
+                bad(f_, f"needs 6 numbers (x y z phi theta psi), got {len(a)}")
+            if f_ == "x0" and a.size < 1:
+                bad(f_, "needs the leading states [nu; eta ...] (missing ones start at zero)")
         ratio = self.controller_dt / self.dt
         if self.controller_dt < self.dt or abs(ratio - round(ratio)) > 1e-9:
             bad("controller_dt", f"{self.controller_dt} s must be a whole multiple of dt = {self.dt} s")
@@ -194,7 +224,10 @@ def load_scenario(name_or_path: str, **overrides) -> Scenario:
     """A scenario by preset name (`PRESETS`) or from a TOML / JSON file of Scenario fields.
 
     ``overrides`` (fields, None values ignored) are applied on top.  Errors name the file and
-    the field.
+    the field.  A file holds `Scenario` fields as they are, in SI units and radians: ``current =
+    [speed, attack, sideslip]`` takes its angles in radians (only the command line's
+    ``--current`` takes degrees), and a field left out takes the `Scenario` default (``eta_ref``
+    zero, i.e. hold the start pose).
     """
     import dataclasses as _dc
 
@@ -219,5 +252,5 @@ def load_scenario(name_or_path: str, **overrides) -> Scenario:
         return Scenario(**base)
     except InputError as exc:
         raise InputError(f"{where}: {exc}") from None
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, ArithmeticError) as exc:
         raise InputError(f"{where}: {exc}") from None

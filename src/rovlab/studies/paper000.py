@@ -1,0 +1,299 @@
+"""Paper 000's study end to end: coupling at 10 rad/s, the scalings under MPC, Table 1, sweeps,
+robust analysis.
+
+Chin et al., *Decentralized model predictive control of the RRC ROV with design scaling*.  The
+stages follow `rovlab.studies.paper001` (same `StudyContext` / `StageOutput`); `STAGES` lists them
+in the paper's order.  The paper's numbers used are only those printed (``../shared/papers/
+README.md``): the dominance two-norms, the Edmunds order at 10 rad/s, the Table 1 ranking (values
+lost), the fuzzy controller's ~50 % steady-state error and ~1 m/s heave, the ~3 m/s current limit.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rovlab.model.vehicle import NU_NAMES
+from rovlab.studies.paper001 import Stage, StageOutput, StudyContext, _row, _save
+
+__all__ = ["STAGES", "OMEGA0", "scaled_thrust_plants"]
+
+OMEGA0 = 10.0
+#: printed in paper 000 (section "Block diagonal dominance model for ROV")
+PAPER_DOMINANCE = {"unscaled": {"row_2norm": 4.9e3, "col_2norm": 3.3e3},
+                   "perron_frobenius": {"row_2norm": 159.0, "col_2norm": 334.0},
+                   "edmunds": {"row_2norm": 323.0, "col_2norm": 497.0},
+                   "one_norm": {"row_2norm": 323.0, "col_2norm": 497.0}}
+PAPER_EDMUNDS_ORDER = ["u", "q", "w", "r", "v", "p"]  # surge, pitch, heave, yaw, sway, roll
+#: Figs 15-17 (the set point is lost; "the vehicle moves diagonally"): u = v = 0.08 m/s from rest.
+#: Sway is the limit: 96 N of sideways thrust against 1029.5 N s/m of damping is 0.093 m/s at most
+VELOCITY_SETPOINT = (0.08, 0.08, 0.0, 0.0, 0.0, 0.0)
+TABLE1_CONTROLLERS = {"MPC": "mpc", "PID": "pid", "Fuzzy": "fuzzy", "SMC": "smc", "P-PI": "p-pi"}
+SCALINGS = ("edmunds", "one_norm", "perron_frobenius", "none")
+
+
+# ------------------------------------------------------------------------------ coupling
+def coupling(ctx: StudyContext) -> StageOutput:
+    """Coupling analysis of the tau_c plant at w0 = 10 rad/s (paper 000 Figs 2-9)."""
+    from rovlab.coupling.analysis import analyze_vehicle
+    from rovlab.coupling.frequency import frequency_grid
+    from rovlab.report.coupling_plots import write_coupling_figures
+
+    omega = frequency_grid(n=200) if ctx.quick else None
+    an = analyze_vehicle(ctx.vehicle, plant="tau_c", omega0=OMEGA0, omega=omega)
+    d = an.to_dict()
+    dom = {"omega0": OMEGA0, "unscaled": {k: d["unscaled"][k] for k in ("row_2norm", "col_2norm")}}
+    for name in ("edmunds", "one_norm", "perron_frobenius"):
+        if name in d:
+            dom[name] = {k: d[name][k] for k in ("row_2norm", "col_2norm")}
+    sc = an.scalings["edmunds"]
+    outs, ins = sc.scaled_labels()
+    out = StageOutput({"dominance": dom,
+                       "edmunds": {"omega0": OMEGA0, "output_order": list(outs), "input_order": list(ins),
+                                   "blocks": d["edmunds"]["block_labels"]},
+                       "coupling": {k: d.get(k) for k in ("rank", "rga_number", "perron_root_db")},
+                       "notes": list(an.notes)})
+    fig_dir = ctx.figures / "coupling_paper000"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    captions = {"nyquist_before": "Fig. 2: Nyquist array with Gershgorin discs before scaling",
+                "nyquist_after_edmunds": "Fig. 5: Nyquist array after Edmunds scaling at 10 rad/s",
+                "nyquist_after_one_norm": "Nyquist array after one-norm scaling",
+                "nyquist_after_perron_frobenius": "Nyquist array after Perron-Frobenius scaling",
+                "perron_root_db": "Fig. 6: Perron-Frobenius eigenvalue against frequency (6.02 dB line)",
+                "rga_number": "Fig. 9: RGA number against frequency, before and after reordering",
+                "block_dominance": "Fig. 8: block dominance measure before and after Edmunds scaling",
+                "gain_maps": "Fig. 7: gain maps of the plant before and after each scaling",
+                "condition_number": "Figs 3-4: condition number against frequency",
+                "step_scaled": "Step responses of the Edmunds-scaled plant"}
+    for stem in write_coupling_figures(an, fig_dir):
+        out.figures.append((f"coupling_paper000/{stem}", captions.get(stem, stem.replace("_", " "))))
+    grid = f"{len(an.omega)} frequencies, 0.01-100 rad/s"
+    for name, pd in PAPER_DOMINANCE.items():
+        if name not in dom:
+            continue
+        for k in ("row_2norm", "col_2norm"):
+            why = {"unscaled": f"two-norm over the frequency grid ({grid}) of the row / column "
+                               "dominance ratios: grid-dependent, the paper's grid is not printed",
+                   "edmunds": "rovlab's Edmunds balance leaves the rank-4 tau_c plant with the "
+                              "same pattern as the paper (Edmunds equal to one-norm)",
+                   "one_norm": "one-norm = the Sinkhorn step of Edmunds without reordering: the paper's "
+                               "equal Edmunds / one-norm numbers are reproduced as equal",
+                   "perron_frobenius": "Mees' row scaling on the Edmunds-paired plant; the paper does not "
+                                       "say which PF variant it used"}[name]
+            out.comparisons.append(_row(f"{name} {k.replace('_2norm', '')} dominance 2-norm", pd[k],
+                                        dom[name][k], why))
+    out.comparisons.append(_row(
+        "Edmunds output order", " ".join(PAPER_EDMUNDS_ORDER), " ".join(outs),
+        "same blocks {u, w, q} | {v, r, p} as the paper's (surge, pitch, heave | yaw, sway, roll); "
+        "the order inside a block is by index" if sorted(map(sorted, d["edmunds"]["block_labels"])) ==
+        [["p", "r", "v"], ["q", "u", "w"]] else "different blocks: see the figures"))
+    out.text = (f"tau_c plant (commanded forces to body velocities), rank {d['rank']}, {grid}.  "
+                "Notes: " + "; ".join(an.notes))
+    return out
+
+
+# ------------------------------------------------------------------------------ scalings under MPC
+def scaled_thrust_plants(vehicle, omega0: float = OMEGA0):
+    """The four loop structures of Figs 15-17 on the thrust plant T1..T4 -> u, v, w, r.
+
+    Returns ``(G, {name: Scaling})`` for name in `SCALINGS`.  Every one keeps Edmunds' pairing and
+    2 + 2 blocks ({u, r} <- {T1, T2}, {v, w} <- {T3, T4}) and differs in the magnitude scaling:
+    Edmunds' balance, one-norm equilibration, Mees' Perron-Frobenius scaling, or none.  (Without
+    the pairing a decentralized design is impossible on this plant: in the listed order the block
+    {u, v} <- {T1, T2} has no authority over v.)
+    """
+    from rovlab.control.vehicle_channels import thrust_velocity_plant
+    from rovlab.coupling.analysis import analyze_response
+    from rovlab.coupling.frequency import frequency_response
+    from rovlab.coupling.scaling import Scaling
+
+    G = thrust_velocity_plant(vehicle)
+    G0 = frequency_response(G, float(omega0))
+    outs, ins = tuple(G.output_labels), tuple(G.input_labels)
+    an = analyze_response(G0[None], np.array([omega0]), omega0=omega0, output_labels=outs,
+                          input_labels=ins, blocks=(2, 2), plant="thrust", G0=G0, sys=G)
+    ed = an.scalings["edmunds"]
+    n = len(outs)
+    Eo, Ei = np.eye(n)[list(ed.output_order)], np.eye(n)[list(ed.input_order)]
+    common = dict(omega0=omega0, output_order=ed.output_order, input_order=ed.input_order,
+                  blocks=ed.blocks, output_labels=outs, input_labels=ins)
+    out = {"edmunds": ed}
+    if "one_norm" in an.scalings:
+        on = an.scalings["one_norm"]
+        out["one_norm"] = Scaling(method="one_norm+edmunds_pairing", pre=np.asarray(on.pre) @ Ei.T,
+                                  post=Eo @ np.asarray(on.post), **common)
+    if "perron_frobenius" in an.scalings:
+        pf = an.scalings["perron_frobenius"]  # already on Edmunds' pairing
+        out["perron_frobenius"] = Scaling(method=pf.method, pre=pf.pre, post=pf.post, **common)
+    out["none"] = Scaling(method="pairing_only", pre=Ei.T, post=Eo, **common)
+    return G, out
+
+
+def scaling_comparison(ctx: StudyContext) -> StageOutput:
+    """Decentralized MPC with each scaling, velocity set point (paper 000 Figs 15-17)."""
+    import matplotlib.pyplot as plt
+
+    from rovlab.control.decentralized_mpc import DecentralizedMPCDesign
+    from rovlab.control.registry import MPC_RATE_LIMIT, velocity_mpc_design
+    from rovlab.control.vehicle_channels import VelocityChannels
+    from rovlab.errors import DesignError
+    from rovlab.metrics.performance import performance_metrics
+    from rovlab.sim.scenario import Scenario
+    from rovlab.sim.simulate import simulate
+
+    v = ctx.vehicle
+    G, scalings = scaled_thrust_plants(v)
+    sc = Scenario(duration=15.0 if ctx.quick else 40.0, nu_ref=VELOCITY_SETPOINT, name="paper000-velocity-step")
+    runs, res = {}, {}
+    for name in SCALINGS:
+        if name not in scalings:
+            continue
+        design = velocity_mpc_design(v, scalings[name], sc.controller_dt)
+        mpc = design.design(G)
+        r = simulate(v, VelocityChannels(mpc, name=f"mpc-{name}"), sc)
+        m = performance_metrics(r, v)
+        cmd = r.groups["thrust_command"].values
+        rate = np.diff(np.vstack([np.zeros(cmd.shape[1]), cmd]), axis=0) / sc.controller_dt
+        runs[name] = {"two_norm": m["two_norm"], "inf_norm": m["inf_norm"],
+                      "max_abs_thrust_command": float(np.abs(cmd).max()),
+                      "max_abs_thrust_rate_command": float(np.abs(rate).max()),
+                      "infeasible_steps": m["infeasible_steps"], "stable": m["stable"],
+                      "designed_loops_stable": [bool(d.stable_) for d in design.designs_],
+                      "post_times_pre": [float(abs(np.asarray(scalings[name].post)[k, o]) *
+                                               abs(np.asarray(scalings[name].pre)[i, k]))
+                                         for k, (o, i) in enumerate(zip(scalings[name].output_order,
+                                                                        scalings[name].input_order))],
+                      "final_velocity": dict(zip(NU_NAMES, r.groups["state"].values[-1, :6].tolist()))}
+        res[name] = (r, rate)
+    # the natural order, for the record: why every structure keeps Edmunds' pairing
+    try:
+        DecentralizedMPCDesign(scaling=None, blocks=((0, 1), (2, 3))).design(G)
+        natural = "designed"
+    except DesignError as exc:
+        natural = f"not designable: {exc}"
+    out = StageOutput({"scaling_mpc": {"setpoint": list(VELOCITY_SETPOINT), "runs": runs,
+                                       "natural_order_blocks": natural, "rate_limit": MPC_RATE_LIMIT}})
+    for what, stem, cap in (("velocity", "fig15_scaling_velocity", "Fig. 15: velocity response"),
+                            ("rate", "fig16_scaling_input_rate", "Fig. 16: control input rate"),
+                            ("input", "fig17_scaling_input", "Fig. 17: control input")):
+        fig, axes = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
+        for k, ax in enumerate(axes.ravel()):
+            for name, (r, rate) in res.items():
+                t = r.time
+                if what == "velocity":
+                    idx = (0, 1, 2, 5)[k]
+                    ax.plot(t, r.groups["state"].values[:, idx], label=name, lw=1)
+                    ax.set_ylabel(f"{NU_NAMES[idx]} ({'m/s' if idx < 3 else 'rad/s'})")
+                elif what == "rate":
+                    ax.plot(t, rate[:, k], label=name, lw=1)
+                    ax.set_ylabel(f"dT{k + 1}/dt (N/s)")
+                else:
+                    ax.plot(t, r.groups["thrust_command"].values[:, k], label=name, lw=1)
+                    ax.set_ylabel(f"T{k + 1} demand (N)")
+            ax.set_xlabel("time (s)")
+            ax.grid(alpha=0.3)
+        axes[0, 0].legend(fontsize=8)
+        fig.suptitle(f"Decentralized MPC with each design scaling, set point u = v = "
+                     f"{VELOCITY_SETPOINT[0]:g} m/s: {what}",
+                     fontsize=10)
+        fig.tight_layout()
+        _save(ctx, fig, stem, cap + " of the decentralized MPC with Edmunds, one-norm, Perron-Frobenius "
+              "and no magnitude scaling", out)
+    tot = {k: sum(x["two_norm"].values()) for k, x in runs.items()}
+    best = min(tot, key=tot.get)
+    out.tables = {"scaling_mpc": [{"scaling": k, **{f"two_norm_{n}": x["two_norm"][n] for n in NU_NAMES},
+                                   "two_norm_total": tot[k], "max_rate": x["max_abs_thrust_rate_command"],
+                                   "max_thrust": x["max_abs_thrust_command"]} for k, x in runs.items()]}
+    for k in runs:
+        out.comparisons.append(_row(f"two-norm of the velocity error, {k}", None, tot[k],
+                                    "sum over u..r; the paper's values are not printed (figures only)"))
+    out.comparisons.append(_row("best scaling under MPC", "Edmunds (text)", best,
+                                "same MPC tuning (p = 2, N = 4, Tp = 3 s, R = 1) on every scaled plant: "
+                                "the scaling sets the relative weight of the loops"))
+    for k, x in runs.items():
+        pp = np.asarray(x["post_times_pre"])
+        if np.allclose(pp, 1.0, rtol=1e-3) and k != "none":
+            out.comparisons.append(_row(
+                f"{k}: post x pre per loop", None, float(pp.mean()),
+                "the scaling is a scalar per block with post = c I and pre = I / c, which leaves a "
+                "quadratic MPC cost's optimum unchanged: this MPC equals the unscaled one"))
+    out.text = (f"Set point u = v = {VELOCITY_SETPOINT[0]:g} m/s from rest (the paper's is lost; it says "
+                "the vehicle moves diagonally; the sway damping allows at most 0.093 m/s), thrust within +-70 N and its rate within {MPC_RATE_LIMIT:g} N/s.  Each "
+                f"structure keeps Edmunds' pairing; the decentralized design in the listed order is {natural}.")
+    return out
+
+
+# ------------------------------------------------------------------------------ Table 1
+def table1(ctx: StudyContext) -> StageOutput:
+    """MPC (Edmunds) against PID, fuzzy, SMC and P-PI under current (paper 000 Fig. 18, Table 1)."""
+    import matplotlib.pyplot as plt
+
+    from rovlab.control.registry import build_controller
+    from rovlab.metrics.performance import performance_metrics
+    from rovlab.sim.scenario import PRESETS, load_scenario
+    from rovlab.sim.simulate import simulate
+
+    v = ctx.vehicle
+    sc = load_scenario("current", duration=20.0 if ctx.quick else 60.0)
+    table, extra, res = {}, {}, {}
+    for label, name in TABLE1_CONTROLLERS.items():
+        r = simulate(v, build_controller(name, v, 0.01), sc)
+        m = performance_metrics(r, v)
+        table[label] = {"two_norm": m["two_norm"], "inf_norm": m["inf_norm"]}
+        step = float(np.linalg.norm(np.asarray(sc.eta_ref[:3])))
+        extra[label] = {"final_position_error": m["final_position_error"],
+                        "relative_steady_state_error": m["final_position_error"] / step,
+                        "max_abs_heave_velocity": m["inf_norm"]["w"], "stable": m["stable"],
+                        "saturated_samples": m["saturated_samples"]}
+        res[label] = r
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
+    for i, ax in enumerate(axes.ravel()):
+        for label, r in res.items():
+            ax.plot(r.time, r.groups["state"].values[:, i], label=label, lw=1)
+        ax.set_title(f"{NU_NAMES[i]} ({'m/s' if i < 3 else 'rad/s'})", fontsize=9)
+        ax.set_xlabel("time (s)")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    spd, a, b = sc.current
+    fig.suptitle(f"Fig. 18: velocity responses under a {spd:g} m/s current (attack {np.degrees(a):.0f} deg, "
+                 f"sideslip {np.degrees(b):.0f} deg), station-keeping step", fontsize=10)
+    fig.tight_layout()
+    out = StageOutput({"table1": table, "table1_run": {
+        "scenario": "current", "setpoint": list(sc.eta_ref), "current": [spd, float(np.degrees(a)), float(np.degrees(b))],
+        "duration": sc.duration, "extra": extra}})
+    _save(ctx, fig, "fig18_controllers_under_current", "Fig. 18: MPC (Edmunds) against PID, fuzzy, SMC "
+          "and P-PI under current", out)
+    out.tables = {"table1": [{"controller": k, **{f"two_norm_{n}": t["two_norm"][n] for n in NU_NAMES},
+                              **{f"inf_norm_{n}": t["inf_norm"][n] for n in NU_NAMES},
+                              **extra[k]} for k, t in table.items()]}
+    tot = {k: sum(t["two_norm"].values()) for k, t in table.items()}
+    reach = {k: e["relative_steady_state_error"] for k, e in extra.items()}
+    # a velocity two-norm rewards not moving: rank among the controllers that reach the set point
+    reached = [k for k in tot if reach[k] < 0.05]
+    best_reached = min(reached, key=tot.get) if reached else None
+    out.comparisons += [
+        _row("best two-norm of the velocity response", "MPC (Edmunds)", min(tot, key=tot.get),
+             "sum over u..r; " + ", ".join(f"{k} {x:.3g}" for k, x in tot.items())),
+        _row("best two-norm among controllers that reach the set point (< 5 % error)", "MPC (Edmunds)",
+             best_reached, "a small velocity norm can also mean a controller that stops short: "
+             + ", ".join(f"{k} {100 * x:.1f} %" for k, x in reach.items())),
+        _row("fuzzy steady-state error", "~50 %", 100 * reach["Fuzzy"],
+             "final position error over the step size; the fuzzy PD has no integral action, so the "
+             "current's drag is held by an error", "%"),
+        _row("fuzzy heave velocity excursion", "~1", extra["Fuzzy"]["max_abs_heave_velocity"],
+             f"max |w|; with the {spd:g} m/s current the heave drag is small (a faster current "
+             "exceeds the thrusters, see the notes)", "m/s"),
+    ]
+    out.text = (f"Every controller gets the same command: the station-keeping step "
+                f"{tuple(sc.eta_ref)} under a {spd:g} m/s current at 45 deg attack and sideslip "
+                f"(`rovlab simulate --scenario current`; {sc.duration:g} s).  The paper's current "
+                "speed is not printed; with the drag-test damping (1029.5 N s/m in sway and heave) "
+                "0.5 m/s already needs more sideways thrust than the inclined thrusters have.  "
+                f"Preset: {PRESETS['current']}.")
+    return out
+
+
+STAGES = (
+    Stage("coupling", "Coupling analysis at 10 rad/s (Figs 2-9)", coupling),
+    Stage("scaling_mpc", "Decentralized MPC with each design scaling (Figs 15-17)", scaling_comparison),
+    Stage("table1", "MPC against PID, fuzzy, SMC and P-PI under current (Fig. 18, Table 1)", table1),
+)
