@@ -32,8 +32,10 @@ def test_every_output_exists_and_parses(report):
         assert (report / f).stat().st_size > 0
     res = json.loads((report / "results.json").read_text())
     timings = json.loads((report / "timings.json").read_text())
-    assert {k.split(".")[1] for k in timings if k != "total"} == {
-        "added_mass", "drag", "thrusters", "tether", "linear_validation", "coupling", "hinf", "table2"}
+    from rovlab.studies import paper000, paper001
+
+    assert set(timings) - {"total"} == ({f"paper001.{s.key}" for s in paper001.STAGES}
+                                        | {f"paper000.{s.key}" for s in paper000.STAGES})
     html = (report / "index.html").read_text()
     imgs = re.findall(r"src='(figures/[^']+\.png)'", html)
     assert len(imgs) >= 10
@@ -48,7 +50,7 @@ def test_every_output_exists_and_parses(report):
     for t in tables:
         rows = list(csv.DictReader(t.open()))
         assert rows and all(len(r) == len(rows[0]) for r in rows)
-    assert res["paper000"]["status"] == "not yet reproduced" and "Paper 000" in md
+    assert "## Paper 000" in md and "## Paper 001" in md and "errors" not in res
 
 
 def test_results_json_has_the_required_keys_and_claims(report):
@@ -74,6 +76,26 @@ def test_results_json_has_the_required_keys_and_claims(report):
     for row in t2.values():
         assert set(row) == set(ETA) and all(np.isfinite(v) and v >= 0 for v in row.values())
     assert t2["PD"]["z"] > max(t2["PD-Hinf"]["z"], t2["PD-LQG/LTR"]["z"])
+
+
+def test_paper000_results_and_claims(report):
+    p = json.loads((report / "results.json").read_text())["paper000"]
+    dom = p["dominance"]
+    assert dom["omega0"] == 10.0
+    for name in ("unscaled", "edmunds", "one_norm", "perron_frobenius"):
+        assert dom[name]["row_2norm"] > 0 and dom[name]["col_2norm"] > 0
+    # the paper's pattern: Edmunds and one-norm give the same dominance numbers
+    assert dom["edmunds"]["row_2norm"] == pytest.approx(dom["one_norm"]["row_2norm"], rel=1e-6)
+    # the paper's blocks at 10 rad/s: {surge, pitch, heave} | {yaw, sway, roll}
+    assert sorted(map(sorted, p["edmunds"]["blocks"])) == [["p", "r", "v"], ["q", "u", "w"]]
+    t1 = p["table1"]
+    assert set(t1) == {"MPC", "PID", "Fuzzy", "SMC", "P-PI"}
+    for row in t1.values():
+        assert set(row["two_norm"]) == {"u", "v", "w", "p", "q", "r"} and set(row["inf_norm"]) == set(row["two_norm"])
+    # every scaling's MPC run keeps thrust and thrust rate within the bounds
+    for run in p["scaling_mpc"]["runs"].values():
+        assert run["max_abs_thrust_command"] <= 70.0 + 1e-9
+        assert run["max_abs_thrust_rate_command"] <= p["scaling_mpc"]["rate_limit"] * (1 + 1e-9)
 
 
 def test_same_seed_gives_a_byte_identical_results_json(report, tmp_path):

@@ -22,6 +22,17 @@ from rovlab.model.kinematics import rzyx, tzyx
 DEFAULT_DOFS = (0, 1, 2, 5)
 
 
+def _to_command(u, idx, output_kind) -> np.ndarray:
+    """The channel outputs as the vehicle's command: thrust demands as they are, or the
+    generalised forces of the controlled DOFs ``idx`` (the others zero)."""
+    u = np.asarray(u, float)
+    if output_kind == "thrust":
+        return u
+    tau = np.zeros(6)
+    tau[idx] = u
+    return tau
+
+
 class BodyFrameChannels:
     """Adapter from a channel controller to the vehicle's Controller protocol.
 
@@ -55,12 +66,8 @@ class BodyFrameChannels:
         y = np.asarray(measurement, float)
         eb = self.body_error(y, reference)[self._idx]
         rate = (y[0:6] - np.asarray(reference[0:6], float))[self._idx]
-        u = np.asarray(self.inner.step(t, np.zeros(len(self._idx)), eb, rate), float)
-        if self.output_kind == "thrust":
-            return u
-        tau = np.zeros(6)
-        tau[self._idx] = u
-        return tau
+        u = self.inner.step(t, np.zeros(len(self._idx)), eb, rate)
+        return _to_command(u, self._idx, self.output_kind)
 
 
 class VelocityChannels:
@@ -85,12 +92,7 @@ class VelocityChannels:
     def step(self, t, measurement, reference) -> np.ndarray:
         y = np.asarray(measurement, float)[self._idx]
         r = np.asarray(reference, float)[self._idx]
-        u = np.asarray(self.inner.step(t, y, r), float)
-        if self.output_kind == "thrust":
-            return u
-        tau = np.zeros(6)
-        tau[self._idx] = u
-        return tau
+        return _to_command(self.inner.step(t, y, r), self._idx, self.output_kind)
 
 
 class ScaledInner:

@@ -44,6 +44,8 @@ def plot_nyquist_array(G, output_labels, input_labels, *, kind="row", title=None
             # discs must look round: equal scales, the box (not the limits) adjusts
             ax.set_aspect("equal", adjustable="box")
             ax.tick_params(labelsize=5)
+            # three ticks per axis: 36 small panels; tick layout dominates the drawing time
+            ax.locator_params(nbins=3)
             ax.ticklabel_format(style="sci", scilimits=(-2, 2))
             ax.xaxis.get_offset_text().set_fontsize(5)
             ax.yaxis.get_offset_text().set_fontsize(5)
@@ -52,7 +54,8 @@ def plot_nyquist_array(G, output_labels, input_labels, *, kind="row", title=None
             if j == 0:
                 ax.set_ylabel(output_labels[i], fontsize=8)
     fig.suptitle(title or f"Nyquist array with Gershgorin discs ({kind})")
-    fig.tight_layout()
+    # fixed margins: tight_layout over a 6 x 6 array costs more than drawing it
+    fig.subplots_adjust(left=0.07, right=0.98, bottom=0.04, top=0.91, wspace=0.55, hspace=0.45)
     return fig
 
 
@@ -88,6 +91,7 @@ def plot_step_array(t, Y, output_labels, input_labels, *, title=None, fig=None):
             ax = axes[i, j]
             ax.plot(t, Y[:, i, j], lw=1.0, color="C3" if i == j else "C0")
             ax.tick_params(labelsize=5)
+            ax.locator_params(nbins=3)
             if i == 0:
                 ax.set_title(input_labels[j], fontsize=8)
             if j == 0:
@@ -95,7 +99,7 @@ def plot_step_array(t, Y, output_labels, input_labels, *, title=None, fig=None):
             if i == n - 1:
                 ax.set_xlabel("time (s)", fontsize=7)
     fig.suptitle(title or "Step responses")
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.07, top=0.9, wspace=0.5, hspace=0.4)
     return fig
 
 

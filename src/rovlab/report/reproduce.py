@@ -98,7 +98,7 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
     dict : the content of results.json
     """
     from rovlab.model.vehicle import Vehicle
-    from rovlab.studies import paper001
+    from rovlab.studies import paper000, paper001
 
     if only not in (None, "paper000", "paper001"):
         raise InputError(f"--only: {only!r}; choose paper000 or paper001")
@@ -106,8 +106,9 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         raise InputError(f"--seed: {seed!r} must be a whole number >= 0")
     check_output_directory(out)
     vehicle = Vehicle.from_file(vehicle_path)
-    stages = list(paper001.STAGES) if only in (None, "paper001") else []
-    total = len(stages)
+    plan = [(paper, st) for paper, mod in (("paper001", paper001), ("paper000", paper000))
+            if only in (None, paper) for st in mod.STAGES]
+    total = len(plan)
     results = {"rovlab_version": rovlab.__version__, "vehicle": vehicle.name,
                "vehicle_sha256": vehicle.sha256, "seed": seed, "quick": bool(quick)}
     timings: dict = {}
@@ -119,10 +120,9 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         figs.mkdir()
         tables.mkdir()
         ctx = paper001.StudyContext(vehicle=vehicle, figures=figs, quick=quick, seed=seed)
-        p1: dict = {}
-        for i, st in enumerate(stages):
+        for i, (paper, st) in enumerate(plan):
             if progress:
-                progress(i, total, st.title)
+                progress(i, total, f"{paper}: {st.title}")
             t0 = time.perf_counter()
             try:
                 so = st.run(ctx)
@@ -130,20 +130,13 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
                 # one stage that cannot be done for this vehicle (a design condition fails, a part
                 # is missing) is reported, and the others still run
                 so = paper001.StageOutput({}, text=f"**Stage failed**: {exc}")
-                errors[f"paper001.{st.key}"] = str(exc)
-            timings[f"paper001.{st.key}"] = time.perf_counter() - t0
-            p1.update(so.results)
+                errors[f"{paper}.{st.key}"] = str(exc)
+            timings[f"{paper}.{st.key}"] = time.perf_counter() - t0
+            results.setdefault(paper, {}).update(so.results)
             for name, rows in so.tables.items():
                 if rows:
                     _write_csv(tables / f"{name}.csv", rows)
-            sections.append(("paper001", st, so))
-        if stages:
-            results["paper001"] = p1
-        if only in (None, "paper000"):
-            results["paper000"] = {"status": "not yet reproduced",
-                                   "reason": "paper 000's study (scaling comparison, MPC against PID, "
-                                             "fuzzy, SMC and P-PI, Table 1, sweeps, robust analysis) "
-                                             "arrives with its own issue"}
+            sections.append((paper, st, so))
         if errors:
             results["errors"] = errors
         if progress:
@@ -165,12 +158,13 @@ def _markdown(results, sections, quick) -> str:
          "Every row puts a number the paper prints beside rovlab's, with the difference and its "
          "explanation.  `-` means the paper gives no number (shown only graphically or lost in "
          "the extraction).", ""]
-    if "paper000" in results and results["paper000"].get("status") == "not yet reproduced":
-        L += ["## Paper 000", "", f"*{PAPERS['paper000']}*", "",
-              f"Not yet reproduced: {results['paper000']['reason']}.", ""]
-    if sections:
-        L += ["## Paper 001", "", f"*{PAPERS['paper001']}*", ""]
-    for _, st, so in sections:
+    if results.get("errors"):
+        L += ["**Stages that failed:** " + "; ".join(f"{k}: {v}" for k, v in results["errors"].items()), ""]
+    current = None
+    for paper, st, so in sections:
+        if paper != current:
+            current = paper
+            L += [f"## {'Paper 001' if paper == 'paper001' else 'Paper 000'}", "", f"*{PAPERS[paper]}*", ""]
         L += [f"### {st.title}", ""]
         if so.text:
             L += [so.text, ""]
@@ -205,12 +199,14 @@ def _html(results, sections, quick) -> str:
          f"{' (quick mode)' if quick else ''}.  Numbers: <a href='results.json'>results.json</a>; "
          "paper beside rovlab: <a href='REPRODUCTION.md'>REPRODUCTION.md</a>; tables in "
          "<code>tables/</code>.</p>"]
-    if "paper000" in results and results["paper000"].get("status") == "not yet reproduced":
-        H += ["<h2>Paper 000</h2>", f"<p><i>{e(PAPERS['paper000'])}</i></p>",
-              f"<p>Not yet reproduced: {e(results['paper000']['reason'])}.</p>"]
-    if sections:
-        H += ["<h2>Paper 001</h2>", f"<p><i>{e(PAPERS['paper001'])}</i></p>"]
-    for _, st, so in sections:
+    if results.get("errors"):
+        H.append("<p><b>Stages that failed:</b> " + e("; ".join(f"{k}: {v}" for k, v in results["errors"].items()))
+                 + "</p>")
+    current = None
+    for paper, st, so in sections:
+        if paper != current:
+            current = paper
+            H += [f"<h2>{'Paper 001' if paper == 'paper001' else 'Paper 000'}</h2>", f"<p><i>{e(PAPERS[paper])}</i></p>"]
         H.append(f"<h3>{e(st.title)}</h3>")
         if so.text:
             H.append(f"<p>{e(so.text)}</p>")

@@ -64,7 +64,10 @@ def coupling(ctx: StudyContext) -> StageOutput:
                 "gain_maps": "Fig. 7: gain maps of the plant before and after each scaling",
                 "condition_number": "Figs 3-4: condition number against frequency",
                 "step_scaled": "Step responses of the Edmunds-scaled plant"}
-    for stem in write_coupling_figures(an, fig_dir):
+    # quick mode draws the figures the comparison rows refer to; the full run draws them all
+    only = {"nyquist_before", "nyquist_after_edmunds", "perron_root_db", "rga_number",
+            "block_dominance"} if ctx.quick else None
+    for stem in write_coupling_figures(an, fig_dir, only=only):
         out.figures.append((f"coupling_paper000/{stem}", captions.get(stem, stem.replace("_", " "))))
     grid = f"{len(an.omega)} frequencies, 0.01-100 rad/s"
     for name, pd in PAPER_DOMINANCE.items():
