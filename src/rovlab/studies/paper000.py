@@ -295,8 +295,41 @@ def table1(ctx: StudyContext) -> StageOutput:
     return out
 
 
+# ------------------------------------------------------------------------------ robust analysis
+def robust(ctx: StudyContext) -> StageOutput:
+    """Robust analysis of the MPC loop and the current sweep (paper 000 Figs 10-14)."""
+    from rovlab.report.robust_plots import write_robust_figures
+    from rovlab.studies.robust import robust_study
+
+    speeds = (0.0, 0.5, 1.0, 3.0, 10.0) if ctx.quick else tuple(float(x) for x in range(11))
+    omega = np.logspace(-3, 3, 80 if ctx.quick else 300)
+    study = robust_study(ctx.vehicle, speeds=speeds, omega=omega)
+    d = study.to_dict()
+    out = StageOutput({k: d[k] for k in ("current_sweep", "mu_peak", "robust_limit_speed")}
+                      | {"robust": {k: v for k, v in d.items() if k not in ("current_sweep", "hover")}})
+    for stem, cap in write_robust_figures(study, ctx.figures):
+        out.figures.append((stem, cap))
+    lim = d["robust_limit_speed"]
+    out.comparisons += [
+        _row("current speed up to which the loop stays robustly stable", "~3", lim,
+             d["robust_limit_explanation"] or "", "m/s"),
+        _row("nominal stability at hover", "stable (all poles in the LHP, Fig. 13)", d["nominal_stable"],
+             "closed-loop poles of the vehicle's hover plant with the unconstrained MPC (LTI form)"),
+        _row("robust stability peak ||W_I T_I||", "< 1", d["rs_peak"],
+             "multiplicative input uncertainty 20 % -> 200 % (weights not printed)"),
+        _row("robust performance mu peak", "< 1", d["mu_peak"],
+             "structured singular value upper bound (SLICOT AB13MD) over the frequency grid"),
+    ]
+    out.text = (f"Unconstrained decentralized MPC in LTI form (states: observer estimate and command) "
+                f"on the hover thrust plant; current at {d['current_attack_deg']:g} deg attack and "
+                f"{d['current_sideslip_deg']:g} deg sideslip, speeds {list(speeds)} m/s, the limit "
+                "located by bisection.  Weights: rovlab's (paper 000's are lost).")
+    return out
+
+
 STAGES = (
     Stage("coupling", "Coupling analysis at 10 rad/s (Figs 2-9)", coupling),
+    Stage("robust", "Robust analysis and the current sweep (Figs 10-14)", robust),
     Stage("scaling_mpc", "Decentralized MPC with each design scaling (Figs 15-17)", scaling_comparison),
     Stage("table1", "MPC against PID, fuzzy, SMC and P-PI under current (Fig. 18, Table 1)", table1),
 )
