@@ -327,6 +327,26 @@ def reproduce(
 
 
 @app.command()
+def sweep(
+    spec: Path = typer.Argument(..., help="Sweep spec (TOML; see docs/sweep.md)."),
+    out: Path = typer.Option(..., help="Sweep folder: new, or an earlier run of the same spec to resume."),
+    scheduler: Optional[str] = typer.Option(None, help="Address of a running dask scheduler (default: a local cluster)."),
+    workers: Optional[int] = typer.Option(None, help="Worker processes of the local cluster (default 2)."),
+):
+    """Run a parameter sweep or Monte Carlo study on dask.distributed; resumes where it stopped."""
+    from rovlab.sweep.cli import sweep_cli
+
+    if scheduler is not None and workers is not None:
+        raise InputError("--workers is for the local cluster; a --scheduler cluster has its own workers")
+    if workers is not None and workers < 1:
+        raise InputError("--workers must be >= 1")
+    summary = sweep_cli(spec, out, scheduler=scheduler, workers=workers, console=err_console)
+    if summary.n_failed:
+        err_console.print(f"{summary.n_failed} of {summary.n_cases} cases failed; their errors are in "
+                          f"{out}/cases/*.json and summary.csv")
+
+
+@app.command()
 def simulate(
     vehicle: Optional[Path] = typer.Option(None, help="Vehicle file; default: the shipped RRC ROV II."),
     controller: str = typer.Option("pd", help=f"Controller: {' | '.join(CONTROLLERS)} (demo gains: rovlab.control.registry)."),

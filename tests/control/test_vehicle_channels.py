@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from rovlab.cli import main
-from rovlab.control.registry import CONTROLLERS, build_controller
+from rovlab.control.registry import CONTROLLERS, VELOCITY_CONTROLLERS, build_controller
 from rovlab.control.vehicle_channels import BodyFrameChannels
 from rovlab.metrics.performance import performance_metrics
 from rovlab.sim.scenario import station_keeping_step
@@ -25,7 +25,7 @@ def test_body_error_is_the_ned_error_seen_from_the_vehicle():
     assert a.body_error(y, ref)[5] == pytest.approx(np.deg2rad(100.0))
 
 
-@pytest.mark.parametrize("name", CONTROLLERS)
+@pytest.mark.parametrize("name", [c for c in CONTROLLERS if c not in VELOCITY_CONTROLLERS])
 def test_every_controller_holds_station_on_the_nonlinear_vehicle(rov, name):
     # the LQG/LTR inner loop recovers a fast target loop: it needs the 10 ms sample (the CLI's)
     dt = 0.01 if name == "pd-lqg-ltr" else 0.05
@@ -102,3 +102,14 @@ def test_bad_scenario_fields_exit_2_with_the_field_named(tmp_path, line):
     with pytest.raises(InputError, match=rf"sc.toml: .*{field}"):
         load_scenario(str(f))
     assert main(["simulate", "--scenario", str(f), "--out", str(tmp_path / "o")]) == 2
+
+
+def test_the_velocity_mpc_tracks_a_velocity_set_point(rov):
+    from rovlab.sim.scenario import Scenario
+
+    c = build_controller("mpc-velocity", rov, 0.01)
+    r = simulate(rov, c, Scenario(duration=40.0, nu_ref=(0.08, 0.05, 0.0, 0.0, 0.0, 0.02)))
+    m = performance_metrics(r, rov)
+    nu = r.groups["state"].values[-1, :6]
+    assert m["stable"] and np.allclose(nu[[0, 1, 2, 5]], [0.08, 0.05, 0.0, 0.02], atol=2e-3)
+    assert np.abs(r.groups["thrust_command"].values).max() <= 70.0 + 1e-9

@@ -92,6 +92,24 @@ def test_paper000_results_and_claims(report):
     assert set(t1) == {"MPC", "PID", "Fuzzy", "SMC", "P-PI"}
     for row in t1.values():
         assert set(row["two_norm"]) == {"u", "v", "w", "p", "q", "r"} and set(row["inf_norm"]) == set(row["two_norm"])
+    sweep = p["current_sweep"]
+    assert [c["speed"] for c in sweep] == sorted(c["speed"] for c in sweep) and sweep[0]["speed"] == 0.0
+    assert sweep[0]["stable"] and set(sweep[0]["hinf_norm"]) == {"u", "v", "w", "p", "q", "r"}
+    lim = p["robust_limit_speed"]
+    # consistent with the sweep: stable at every listed speed below the limit, not above it
+    assert all(c["stable"] for c in sweep if c["speed"] < lim)
+    for c in sweep:
+        if c["speed"] > lim:  # beyond it: unstable, or robust stability lost
+            assert not c["stable"] or (c["rs_margin"] is not None and c["rs_margin"] >= 1)
+    assert 0 < p["mu_peak"]
+    gs = p["gain_sweeps"]
+    assert set(gs) == {"MPC", "PID", "SMC", "P-PI"}
+    assert set(gs["MPC"]) == {"p", "N", "Tp", "alpha", "R"} and set(gs["PID"]) == {"Kp", "Ki", "Kd"}
+    for per in gs.values():
+        for pts in per.values():
+            assert len(pts) >= 2 and all("value" in q and "two_norm" in q for q in pts)
+    # the sweep ran on dask and kept its case files in the report
+    assert len(list((report / "sweeps" / "pid" / "cases").glob("*.json"))) == 9
     # every scaling's MPC run keeps thrust and thrust rate within the bounds
     for run in p["scaling_mpc"]["runs"].values():
         assert run["max_abs_thrust_command"] <= 70.0 + 1e-9

@@ -54,6 +54,8 @@ DEFAULTS = {
             "rate_limit": MPC_RATE_LIMIT, **OUTER_PD},
 }
 DEFAULTS["mpc-centralized"] = dict(DEFAULTS["mpc"])
+# paper 000's MPC as it runs there: a velocity controller (set points on u, v, w, r), no position loop
+DEFAULTS["mpc-velocity"] = {k: v for k, v in DEFAULTS["mpc"].items() if k not in OUTER_PD}
 
 
 def controller_parameters(name: str, params: dict | None = None) -> dict:
@@ -127,6 +129,12 @@ def build_controller(name: str, vehicle, dt: float, params: dict | None = None):
 
         d = FuzzyPDDesign(Ke=g["Ke"], Kde=g["Kde"], Ku=g["Ku"], dt=dt, measurement_rate=True)
         return BodyFrameChannels(d.design(4), name="fuzzy")
+    if name == "mpc-velocity":
+        from rovlab.control.vehicle_channels import VelocityChannels, actuated_edmunds, thrust_velocity_plant
+
+        _, sc = actuated_edmunds(vehicle, inputs="thrust")
+        d = velocity_mpc_design(vehicle, sc, dt, **g)
+        return VelocityChannels(d.design(thrust_velocity_plant(vehicle)), name="mpc-velocity")
     return build_cascade(name, vehicle, dt, params=params)
 
 
@@ -211,4 +219,7 @@ def velocity_mpc_design(vehicle, scaling, dt, *, mode="decentralized", p=2.0, N=
 
 
 #: every closed-loop controller of `rovlab simulate --controller`
-CONTROLLERS = ("mpc", "mpc-centralized", "pd-hinf", "pd-lqg-ltr", "pd", "pid", "p-pi", "smc", "fuzzy")
+CONTROLLERS = ("mpc", "mpc-centralized", "pd-hinf", "pd-lqg-ltr", "pd", "pid", "p-pi", "smc", "fuzzy",
+               "mpc-velocity")
+#: the ones that track the scenario's velocity reference nu_ref and leave the position free
+VELOCITY_CONTROLLERS = ("mpc-velocity",)

@@ -327,9 +327,126 @@ def robust(ctx: StudyContext) -> StageOutput:
     return out
 
 
+# ------------------------------------------------------------------------------ gain sweeps
+#: one-at-a-time sweeps (paper 000 Figs 19-22: "the change in only one controller gain by a fixed
+#: increment at any one time").  MPC parameters are swept by value; the per-channel gains of the
+#: others by a factor on all four channels' demo gains (`rovlab.control.registry.DEFAULTS`).
+MPC_SWEEP = {"p": (1.0, 1.5, 2.0, 3.0, 4.0), "N": (2, 3, 4, 6, 8), "Tp": (1.0, 2.0, 3.0, 5.0, 8.0),
+             "alpha": (0.0, 0.5, 1.0, 2.0), "R": (0.1, 0.3, 1.0, 3.0, 10.0)}
+GAIN_FACTORS = (0.5, 0.75, 1.0, 1.5, 2.0)
+#: the MPC is swept as paper 000 runs it, as a velocity controller (`mpc-velocity`, set point
+#: VELOCITY_SETPOINT); the others on the station-keeping step.  Both under the `current` preset.
+SWEPT = {"MPC": ("mpc-velocity", None), "PID": ("pid", ("Kp", "Ki", "Kd")),
+         "SMC": ("smc", ("lam", "K", "phi")), "P-PI": ("p-pi", ("Kp_pos", "Kp_vel", "Ki_vel"))}
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(float(v)) if isinstance(v, float) else repr(v)
+
+
+def _sweep_values(name, params, quick):
+    """{parameter: [(shown value, value given to the design)]} for one controller."""
+    from rovlab.control.registry import DEFAULTS
+
+    if params is None:  # the MPC: by value
+        return {k: [(v, v) for v in (vals[::2] if quick else vals)] for k, vals in MPC_SWEEP.items()}
+    factors = (0.5, 1.0, 2.0) if quick else GAIN_FACTORS
+    return {k: [(f, [f * g for g in DEFAULTS[name][k]]) for f in factors] for k in params}
+
+
+def gain_sweeps(ctx: StudyContext) -> StageOutput:
+    """Two-norm of the velocity response against each gain, one at a time (paper 000 Figs 19-22).
+
+    Runs on `rovlab.sweep` (dask.distributed, one LocalCluster for the four sweeps); the raw case
+    files are kept in the report under ``sweeps/``.
+    """
+    import json
+
+    import matplotlib.pyplot as plt
+    from dask.distributed import LocalCluster
+
+    from rovlab.sweep import load_sweep_spec, run_sweep
+
+    root = ctx.figures.parent / "sweeps"
+    root.mkdir(parents=True, exist_ok=True)
+    duration = 15.0 if ctx.quick else 60.0
+    results, out = {}, StageOutput({})
+    # ":0": no fixed dashboard port (8787 may be taken)
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        for label, (name, params) in SWEPT.items():
+            values = _sweep_values(name, params, ctx.quick)
+            spec_path = root / f"{name}.toml"
+            over = [f"duration = {duration}"]
+            if params is None:
+                over.append(f"nu_ref = {_toml_value(list(VELOCITY_SETPOINT))}")
+            lines = [f'controller = "{name}"', 'scenario = "current"', "", "[scenario_overrides]", *over,
+                     "", "[sweep]", "one_at_a_time = true", "", "[grid]"]
+            lines += [f'"controller.{k}" = {_toml_value([g for _, g in vs])}' for k, vs in values.items()]
+            spec_path.write_text("\n".join(lines) + "\n")
+            spec = load_sweep_spec(spec_path)
+            run_sweep(spec, root / name, scheduler=cluster.scheduler_address)
+            per = {}
+            for case in spec.cases():
+                rec = json.loads((root / name / "cases" / f"{case.case_id}.json").read_text())
+                k = case.varied.split(".", 1)[1]
+                shown = next(sv for sv, g in values[k] if _toml_value(g) == _toml_value(case.params[case.varied]))
+                two = (sum(rec["metrics"]["two_norm"].values()) if rec["status"] == "ok" else None)
+                per.setdefault(k, []).append({"value": shown, "two_norm": two,
+                                              "stable": rec["status"] == "ok" and rec["metrics"]["stable"],
+                                              **({} if rec["status"] == "ok" else {"error": rec["error"]})})
+            results[label] = per
+    fig, axes = plt.subplots(1, len(results), figsize=(4.2 * len(results), 3.8))
+    for ax, (label, per) in zip(np.atleast_1d(axes), results.items()):
+        for k, pts in per.items():
+            x = [p["value"] for p in pts]
+            y = [np.nan if p["two_norm"] is None else p["two_norm"] for p in pts]
+            ax.plot(x, y, "o-", label=k, ms=4)
+        ax.set_xlabel("parameter value" if label == "MPC" else "factor on the demo gains")
+        ax.set_ylabel("two-norm of the velocity response")
+        ax.set_title(label, fontsize=9)
+        ax.set_xscale("log")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+    fig.suptitle("Figs 19-22: one-at-a-time sweeps under current (rovlab.sweep on dask)", fontsize=10)
+    fig.tight_layout()
+    _save(ctx, fig, "fig19_22_gain_sweeps", "Figs 19-22: two-norm of the velocity response against each "
+          "parameter, one at a time, for the MPC, PID, SMC and P-PI", out)
+    out.results = {"gain_sweeps": results}
+    out.tables = {"gain_sweeps": [{"controller": lab, "parameter": k, **p} for lab, per in results.items()
+                                  for k, pts in per.items() for p in pts]}
+    for lab, per in results.items():
+        for k, pts in per.items():
+            ok = [p for p in pts if p["two_norm"] is not None]
+            if len(ok) >= 2:
+                lo, hi = min(p["two_norm"] for p in ok), max(p["two_norm"] for p in ok)
+                out.comparisons.append(_row(
+                    f"{lab} {k}: two-norm range over the sweep", None, f"{lo:.3g} .. {hi:.3g}",
+                    "the paper shows the curves only; " + ("sensitive" if hi > 1.5 * lo else "insensitive")
+                    + f" over {ok[0]['value']:g} .. {ok[-1]['value']:g}"))
+    spread = {k: (max(p["two_norm"] for p in pts if p["two_norm"] is not None)
+                  / min(p["two_norm"] for p in pts if p["two_norm"] is not None))
+              for k, pts in results.get("MPC", {}).items() if any(p["two_norm"] for p in pts)}
+    if spread:
+        worst = max(spread, key=spread.get)
+        out.comparisons.insert(0, _row(
+            "MPC sensitivity to its parameters", "quite sensitive (p and N)",
+            f"largest max/min ratio {spread[worst]:.3g} ({worst})",
+            "with the thrust-rate bound active the velocity step is shaped by the constraints (200 N/s, "
+            "70 N) more than by the tuning; without them p and N move the closed-loop poles (see the "
+            "Laguerre MPC tests)"))
+    out.text = (f"One parameter at a time under the `current` scenario ({duration:g} s), the others at their "
+                f"demo values: the MPC as a velocity controller (set point u = v = {VELOCITY_SETPOINT[0]:g} m/s), "
+                "PID, SMC and P-PI on the station-keeping step.  Case files and sweep summaries under "
+                "`sweeps/` in the report.")
+    return out
+
+
 STAGES = (
     Stage("coupling", "Coupling analysis at 10 rad/s (Figs 2-9)", coupling),
     Stage("robust", "Robust analysis and the current sweep (Figs 10-14)", robust),
     Stage("scaling_mpc", "Decentralized MPC with each design scaling (Figs 15-17)", scaling_comparison),
     Stage("table1", "MPC against PID, fuzzy, SMC and P-PI under current (Fig. 18, Table 1)", table1),
+    Stage("gain_sweeps", "One-at-a-time gain sweeps on dask (Figs 19-22)", gain_sweeps),
 )

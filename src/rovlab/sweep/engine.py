@@ -1,0 +1,611 @@
+"""Run a `SweepSpec` on dask.distributed, one closed-loop simulation per case.
+
+The client (this process) hands batches of cases to the workers and writes each finished case to
+``DIR/cases/<case_id>.json`` at once, atomically, as its batch comes back.  What is on disk is
+therefore always a set of complete cases: a killed worker loses only the batch it was running
+(the scheduler runs it again elsewhere), an interrupted client loses only the batches in flight,
+and a rerun with the same spec skips every case already written.  At the end the case files are
+gathered into ``summary.csv``, ``summary.json`` and ``summary.png``.
+
+Batching.  dask costs about 1.75 ms per task here and a short case about 5 ms, so one case per
+task would spend a quarter of the time on scheduling.  The first batches hold one case each; from
+then on a batch holds ``ceil(batch_seconds / t_case)`` cases, ``t_case`` being the median time
+per case the workers have reported from processes that had already run a case (a process's first
+case also imports rovlab and loads the numba cache, which says nothing about the rest).  The
+client keeps `BATCHES_PER_WORKER` batches per worker thread in flight, so no worker waits for the
+round trip, and sizes the last batches down so that every worker has a share of the tail.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import csv
+import dataclasses
+import io
+import json
+import logging
+import math
+import statistics
+import threading
+import time
+import traceback
+from collections import OrderedDict, defaultdict, deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rovlab.errors import InputError, RovlabError
+from rovlab.io_atomic import OUTPUT_MARKER, atomic_write, atomic_write_json, atomic_write_text, \
+    check_output_directory
+from rovlab.sweep.spec import CURRENT_SPEED, Case, SweepSpec, _plain, load_sweep_spec
+
+__all__ = ["SweepSummary", "run_sweep", "run_case", "run_batch", "case_inputs", "summary_row",
+           "DEFAULT_BATCH_SECONDS"]
+
+_log = logging.getLogger("rovlab")
+
+#: seconds of work per dask task: 50 ms keeps dask's ~1.75 ms per task under 4 % of the run
+DEFAULT_BATCH_SECONDS = 0.05
+#: batches in flight per worker thread: one running and one waiting, so no worker idles while a
+#: result travels back and the next batch is sent
+BATCHES_PER_WORKER = 2
+#: the most cases one task carries, however cheap a case is (bounds the work lost with a worker)
+MAX_BATCH = 500
+#: retries of a task that raises (a case's own exception is recorded, not raised, so this covers
+#: failures of the batch itself); a worker that dies is handled by the scheduler, which reruns its
+#: tasks until ``distributed.scheduler.allowed-failures`` deaths (default 3) and then reports
+#: KilledWorker
+TASK_RETRIES = 2
+#: times a batch whose result was lost with its worker is submitted again before the sweep stops
+MAX_RESUBMITS = 5
+#: seconds to wait for an existing scheduler to answer and to show at least one worker
+CONNECT_TIMEOUT = 30.0
+
+
+# ------------------------------------------------------------------------------------ worker side
+# Caches live in each worker process: workers are separate processes that build the vehicle from
+# the spec's vehicle text once and then reuse it (vehicles are immutable).  Controllers hold their
+# own memory, so they are cached per thread and `simulate` resets them before every run.
+_VEHICLES: dict = {}
+_THREAD = threading.local()
+_CONTROLLER_CACHE_SIZE = 4
+_cases_run = 0
+
+
+def _nominal_vehicle(spec: SweepSpec):
+    key = (spec.vehicle_sha256, "nominal")
+    v = _VEHICLES.get(key)
+    if v is None:
+        from rovlab.model.vehicle import Vehicle
+        from rovlab.vehicles.spec import parse_vehicle
+
+        vs, sha = parse_vehicle(spec.vehicle_text, spec.vehicle_source)
+        v = _VEHICLES[key] = Vehicle.from_spec(vs, sha, spec.vehicle_source)
+    return v
+
+
+def _tethered_vehicle(spec: SweepSpec):
+    key = (spec.vehicle_sha256, "tether-fit")
+    v = _VEHICLES.get(key)
+    if v is None:
+        from rovlab.sim.tether import with_tether
+
+        v = _VEHICLES[key] = with_tether(_nominal_vehicle(spec))
+    return v
+
+
+def _controller(spec: SweepSpec, dt: float, params: dict):
+    """The controller of a case, designed on the nominal vehicle (as paper 001's Table 2: the
+    design does not know the perturbation or the tether it is tested against)."""
+    from rovlab.control.registry import build_controller
+
+    cache = getattr(_THREAD, "controllers", None)
+    if cache is None:
+        cache = _THREAD.controllers = OrderedDict()
+    key = (spec.vehicle_sha256, spec.controller, float(dt), json.dumps(params, sort_keys=True))
+    ctrl = cache.get(key)
+    if ctrl is None:
+        ctrl = build_controller(spec.controller, _nominal_vehicle(spec), dt, params or None)
+        cache[key] = ctrl
+        while len(cache) > _CONTROLLER_CACHE_SIZE:
+            cache.popitem(last=False)
+    else:
+        cache.move_to_end(key)
+    return ctrl
+
+
+def case_inputs(spec: SweepSpec, params: dict):
+    """Split a case's parameters into what each stage takes.
+
+    Returns
+    -------
+    controller_params : dict
+        Design parameters for `rovlab.control.registry.build_controller`.
+    scenario : Scenario
+        The spec's base scenario with the case's ``scenario.*`` values; ``scenario.current_speed``
+        replaces the current's speed and keeps its attack and sideslip.
+    factors : dict
+        ``added_mass`` and ``damping`` factors for `Vehicle.perturbed` (1.0 unless swept).
+
+    Raises
+    ------
+    InputError
+        A scenario value the `Scenario` refuses (the message names the field).
+    """
+    ctrl, fields, factors = {}, {}, {"added_mass": 1.0, "damping": 1.0}
+    for name, v in params.items():
+        ns, _, p = name.partition(".")
+        if ns == "controller":
+            ctrl[p] = v
+        elif ns == "scenario":
+            fields[p] = tuple(v) if isinstance(v, list) else v
+        else:
+            factors[p] = v
+    sc = spec.base_scenario()
+    speed = fields.pop(CURRENT_SPEED, None)
+    if fields:
+        sc = dataclasses.replace(sc, **fields)
+    if speed is not None:
+        sc = dataclasses.replace(sc, current=(speed, sc.current[1], sc.current[2]))
+    return ctrl, sc, factors
+
+
+def _finite(obj):
+    """JSON has no NaN or infinity: a metric that is not finite is recorded as null."""
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def run_case(spec: SweepSpec, case: Case) -> dict:
+    """Simulate one case and return its record (the content of ``cases/<case_id>.json``).
+
+    The controller is designed on the nominal vehicle; the simulation runs on the vehicle with
+    the tether fit (if the scenario has ``tether = true`` and ``tether_model = "fit"``) and the
+    case's added-mass and damping factors (`Vehicle.perturbed`).
+
+    Returns
+    -------
+    dict
+        ``case_id``, ``params``, ``status`` ("ok" or "failed"), ``metrics``
+        (`rovlab.metrics.performance.performance_metrics`, non-finite values as None) or
+        ``error`` (``type``, ``message`` and, for errors that are not a RovlabError, the
+        ``traceback``), and ``seconds`` (wall time of the case).  A case that raises any
+        Exception, including SimulationDiverged or an InputError from a value the design or the
+        scenario refuses, is a failed case, never an exception here.
+    """
+    from rovlab.metrics.performance import performance_metrics
+    from rovlab.sim.simulate import simulate
+
+    t0 = time.perf_counter()
+    rec = {"case_id": case.case_id, "params": _plain(case.params)}
+    try:
+        ctrl_params, sc, factors = case_inputs(spec, case.params)
+        plant = _tethered_vehicle(spec) if sc.tether and sc.tether_model == "fit" else _nominal_vehicle(spec)
+        if factors["added_mass"] != 1.0 or factors["damping"] != 1.0:
+            plant = plant.perturbed(**factors)
+        ctrl = _controller(spec, sc.controller_dt, ctrl_params)
+        result = simulate(plant, ctrl, sc)
+        rec["metrics"] = _finite(_plain(performance_metrics(result, plant)))
+        rec["status"] = "ok"
+    except Exception as exc:  # noqa: BLE001 - a failed case is a result; the sweep goes on
+        err = {"type": type(exc).__name__, "message": str(exc)}
+        if not isinstance(exc, RovlabError):
+            # not a failure rovlab explains itself: keep where it happened for the bug report
+            err["traceback"] = traceback.format_exc(limit=8)
+        rec.pop("metrics", None)
+        rec["status"], rec["error"] = "failed", err
+    rec["seconds"] = time.perf_counter() - t0
+    return rec
+
+
+def run_batch(spec: SweepSpec, cases: list[Case]) -> dict:
+    """The dask task: run ``cases`` in order.
+
+    Returns
+    -------
+    dict
+        ``records`` (one `run_case` record per case) and ``warm`` (True if this process had run
+        a case before, so the times say what a case costs rather than what starting costs).
+    """
+    global _cases_run
+    warm = _cases_run > 0
+    records = [run_case(spec, c) for c in cases]
+    _cases_run += len(cases)
+    return {"records": records, "warm": warm}
+
+
+# ------------------------------------------------------------------------------------ client side
+@dataclass(frozen=True)
+class SweepSummary:
+    """What a sweep produced.
+
+    Parameters
+    ----------
+    n_cases : int
+        Cases in the spec.
+    n_ok, n_failed : int
+        Cases whose record says "ok" / "failed" (all of them, this run's and earlier runs').
+    n_skipped : int
+        Cases already on disk when this run started (resumed, not rerun).
+    rows : list of dict
+        One `summary_row` per case, in case order (the rows of ``summary.csv``).
+    out_dir : pathlib.Path
+        The sweep folder.
+    parameters : tuple of str
+        The swept parameters.
+    mode : str
+        "grid", "one_at_a_time" or "monte_carlo".
+    """
+
+    n_cases: int
+    n_ok: int
+    n_failed: int
+    n_skipped: int
+    rows: list = field(repr=False)
+    out_dir: Path
+    parameters: tuple = ()
+    mode: str = "grid"
+
+    def to_dict(self) -> dict:
+        """JSON-ready form (the content of ``summary.json``)."""
+        return {"n_cases": self.n_cases, "n_ok": self.n_ok, "n_failed": self.n_failed,
+                "n_skipped": self.n_skipped, "out_dir": str(self.out_dir),
+                "parameters": list(self.parameters), "mode": self.mode, "rows": self.rows}
+
+
+def _differences(a, b, prefix="") -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for k in sorted(set(a) | set(b), key=str):
+            out += _differences(a.get(k), b.get(k), f"{prefix}.{k}" if prefix else str(k))
+        return out
+    return [] if a == b else [prefix or "(whole spec)"]
+
+
+def _prepare_folder(spec: SweepSpec, out_dir) -> Path:
+    """Create (or check, to resume) the sweep folder and its spec.json before any work runs."""
+    out = check_output_directory(out_dir)
+    # through JSON, so the comparison with a spec.json read back sees the same types
+    doc = {"spec_file": str(Path(spec.source).resolve()), "spec": json.loads(json.dumps(spec.to_dict()))}
+    spec_json = out / "spec.json"
+    if spec_json.is_file():
+        try:
+            old = json.loads(spec_json.read_text(encoding="utf-8")).get("spec")
+        except (OSError, ValueError, AttributeError) as exc:
+            raise InputError(f"{spec_json}: cannot read the spec of the sweep in {out} ({exc}); "
+                             "choose a new folder, or delete this one to start again") from None
+        if old != doc["spec"]:
+            diff = _differences(old, doc["spec"]) if isinstance(old, dict) else ["(whole spec)"]
+            shown = ", ".join(diff[:5]) + (" ..." if len(diff) > 5 else "")
+            raise InputError(
+                f"{out} holds a sweep of a different spec: {spec_json} differs from {spec.source} "
+                f"in {shown}; a sweep resumes only with the same spec, so choose a new output "
+                f"folder, or delete {out} to start again")
+    elif out.is_dir() and any(p.name != OUTPUT_MARKER for p in out.iterdir()):
+        raise InputError(f"{out} holds rovlab output that is not a sweep (it has no spec.json); "
+                         "choose a new output folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        marker = out / OUTPUT_MARKER
+        if not marker.exists():
+            marker.write_text("written by rovlab; the folder may be replaced by the next run\n")
+        (out / "cases").mkdir(exist_ok=True)
+    except OSError as exc:
+        raise RovlabError(f"cannot create the sweep folder {out}: {exc.strerror or exc}") from None
+    if not spec_json.exists():
+        atomic_write_json(spec_json, doc)
+    return out
+
+
+def _read_record(path: Path, case_id: str) -> dict | None:
+    """A finished case's record, or None if the file is absent or not a complete record (then
+    the case runs again; files are written atomically, so that means someone edited it)."""
+    try:
+        rec = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    if not isinstance(rec, dict) or rec.get("case_id") != case_id or rec.get("status") not in ("ok", "failed"):
+        return None
+    return rec
+
+
+@contextlib.contextmanager
+def _dask_client(scheduler: str | None, workers: int | None):
+    """A Client on a LocalCluster we start (and close), or on the user's scheduler (left open)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is None:
+        try:
+            cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
+                                   dashboard_address=":0")  # no fixed port: 8787 may be taken
+        except Exception as exc:  # noqa: BLE001 - whatever stops it, the user needs the reason
+            raise RovlabError(f"could not start a local dask cluster: {type(exc).__name__}: {exc}") from None
+        try:
+            with Client(cluster) as client:
+                yield client
+        finally:
+            cluster.close()
+        return
+    try:
+        client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise RovlabError(f"cannot connect to the dask scheduler at {scheduler!r} ({exc}); check the "
+                          "address (tcp://HOST:PORT) and that the scheduler is running") from None
+    try:
+        try:
+            client.wait_for_workers(1, timeout=CONNECT_TIMEOUT)
+        except (TimeoutError, asyncio.TimeoutError):
+            raise RovlabError(f"the dask scheduler at {scheduler} has no workers (waited "
+                              f"{CONNECT_TIMEOUT:.0f} s); start some with `dask worker {scheduler}`") from None
+        yield client
+    finally:
+        client.close()
+
+
+def _run_on_cluster(client, spec: SweepSpec, pending: list[Case], write: Callable[[dict], None],
+                    batch_seconds: float, out: Path) -> None:
+    """Submit ``pending`` in batches and ``write`` every record as its batch completes."""
+    from distributed import as_completed
+    from distributed.scheduler import KilledWorker
+
+    queue: deque[Case] = deque(pending)
+    # cases of a batch that killed its workers, rerun one per task to find the one that does
+    singles: deque[Case] = deque()
+    warm_times: list[float] = []
+    in_flight: dict = {}
+    ac = as_completed()
+    resubmits: defaultdict = defaultdict(int)
+    slots = max(1, sum(client.nthreads().values()))
+
+    def batch_size() -> int:
+        if not warm_times:
+            return 1
+        t_case = statistics.median(warm_times[-200:])
+        size = math.ceil(batch_seconds / max(t_case, 1e-6))
+        tail = math.ceil(len(queue) / (BATCHES_PER_WORKER * slots))
+        return max(1, min(size, tail, MAX_BATCH))
+
+    def _ids(batch: list[Case]) -> tuple:
+        return tuple(c.case_id for c in batch)
+
+    def submit(batch: list[Case]) -> None:
+        fut = client.submit(run_batch, spec, batch, retries=TASK_RETRIES, pure=False)
+        in_flight[fut] = batch
+        ac.add(fut)
+
+    def fill() -> None:
+        while len(in_flight) < BATCHES_PER_WORKER * slots and (singles or queue):
+            if singles:
+                submit([singles.popleft()])
+            else:
+                k = min(batch_size(), len(queue))
+                submit([queue.popleft() for _ in range(k)])
+
+    try:
+        fill()
+        for fut in ac:
+            batch = in_flight.pop(fut)
+            try:
+                res = fut.result()
+            except KilledWorker as exc:
+                if len(batch) > 1:
+                    _log.info("sweep: a batch of %d cases (%s ...) killed every worker that ran it; "
+                              "running its cases one per task", len(batch), batch[0].case_id)
+                    singles.extend(batch)
+                else:
+                    write({"case_id": batch[0].case_id, "params": _plain(batch[0].params),
+                           "status": "failed", "seconds": None,
+                           "error": {"type": "KilledWorker",
+                                     "message": f"every worker that ran this case died ({exc}); the "
+                                                "case crashes its process (memory? a fault in compiled code?)"}})
+            except (Exception, asyncio.CancelledError) as exc:  # noqa: BLE001
+                # a worker that dies after finishing a batch but before the client fetched the
+                # result takes the result with it: the future comes back "lost" (and distributed
+                # may raise an unrelated error from it); run the batch again as a new task
+                if fut.status != "error" and client.status == "running" and resubmits[_ids(batch)] < MAX_RESUBMITS:
+                    resubmits[_ids(batch)] += 1
+                    _log.info("sweep: the result of a batch (%s ...) was lost with its worker (%s: %s); "
+                              "running it again", batch[0].case_id, type(exc).__name__, exc)
+                    fut.cancel()
+                    submit(batch)
+                    continue
+                # not a case's failure (those come back as records): the cluster itself failed,
+                # e.g. a worker without rovlab, or the scheduler went away
+                raise RovlabError(
+                    f"the dask cluster could not run a batch of cases ({type(exc).__name__}: {exc}); "
+                    f"the cases finished so far are in {out / 'cases'}; fix the cluster (every "
+                    "worker needs the same rovlab installed) and rerun the same sweep to resume") from None
+            else:
+                if res["warm"]:
+                    warm_times.extend(r["seconds"] for r in res["records"])
+                for rec in res["records"]:
+                    write(rec)
+            fill()
+    finally:
+        if in_flight:
+            # on an interrupt, don't leave our tasks running on someone else's cluster
+            client.cancel(list(in_flight), force=True)
+
+
+#: the leading metric columns of summary.csv, in this order; any other metric follows by name
+_LEAD_METRICS = ("stable", "final_position_error", "final_heading_error", "max_abs_thrust",
+                 "max_abs_thrust_rate", "two_norm_total")
+
+
+def _flat_metrics(m: dict) -> dict:
+    from rovlab.model.vehicle import ETA_NAMES, NU_NAMES
+
+    dof_order = {n: i for i, n in enumerate(NU_NAMES + ETA_NAMES)}
+    flat = {}
+    for k, v in m.items():
+        if isinstance(v, dict):
+            if k == "two_norm":
+                vals = [x for x in v.values() if x is not None]
+                flat["two_norm_total"] = float(sum(vals)) if len(vals) == len(v) else None
+            # the files hold sorted keys; the table reads better in the model's DOF order
+            for sub in sorted(v, key=lambda d: (dof_order.get(d, len(dof_order)), d)):
+                flat[f"{k}_{sub}"] = v[sub]
+        elif isinstance(v, list):
+            flat[k] = json.dumps(v)
+        else:
+            flat[k] = v
+    lead = [c for c in _LEAD_METRICS if c in flat]
+    groups = ("two_norm_", "inf_norm_", "std_pose_")
+    grouped = [c for g in groups for c in flat if c.startswith(g) and c not in lead]
+    rest = sorted(c for c in flat if c not in lead and c not in grouped)
+    return {c: flat[c] for c in lead + grouped + rest}
+
+
+def summary_row(spec: SweepSpec, case: Case, record: dict) -> dict:
+    """One row of ``summary.csv``: the case, its parameters, its status and its scalar metrics.
+
+    The metrics are flattened: ``two_norm_u`` ... ``two_norm_r``, ``inf_norm_u`` ...,
+    ``std_pose_x`` ..., and ``two_norm_total``, the sum of the six per-DOF two-norms (paper 000
+    Table 1 compares the per-DOF norms; their sum ranks the cases with one number).  A parameter
+    a one-at-a-time case does not vary is None.  Failed cases carry ``error`` ("Type: message")
+    and no metrics.
+    """
+    row = {"case_id": case.case_id}
+    if spec.mode == "one_at_a_time":
+        row["varied"] = case.varied
+    for p in spec.parameters:
+        row[p] = case.params.get(p)
+    row["status"] = record["status"]
+    row.update(_flat_metrics(record.get("metrics") or {}))
+    row["seconds"] = record.get("seconds")
+    err = record.get("error")
+    row["error"] = f"{err.get('type')}: {err.get('message')}" if err else None
+    return row
+
+
+def _csv_text(rows: list[dict]) -> str:
+    cols: list[str] = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    # the error text is long: keep it last, after the numbers
+    cols = [c for c in cols if c not in ("seconds", "error")] + ["seconds", "error"]
+
+    def cell(v):
+        if v is None:
+            return ""
+        if isinstance(v, (list, dict)):
+            return json.dumps(v)
+        return v
+
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(cols)
+    for r in rows:
+        w.writerow([cell(r.get(c)) for c in cols])
+    return buf.getvalue()
+
+
+def _write_summary(spec: SweepSpec, out: Path, cases: list[Case], n_skipped: int) -> SweepSummary:
+    rows, n_ok = [], 0
+    for c in cases:
+        rec = _read_record(out / "cases" / f"{c.case_id}.json", c.case_id)
+        if rec is None:
+            raise RovlabError(f"{out / 'cases' / (c.case_id + '.json')}: missing or unreadable after "
+                              "the sweep ran; rerun the same sweep to redo the case")
+        n_ok += rec["status"] == "ok"
+        rows.append(summary_row(spec, c, rec))
+    summary = SweepSummary(n_cases=len(cases), n_ok=n_ok, n_failed=len(cases) - n_ok, n_skipped=n_skipped,
+                           rows=rows, out_dir=out, parameters=spec.parameters, mode=spec.mode)
+    atomic_write_text(out / "summary.csv", _csv_text(rows))
+    atomic_write_json(out / "summary.json", _finite(summary.to_dict()))
+    from rovlab.sweep.plots import plot_sweep
+
+    fig = plot_sweep(rows, spec.parameters, mode=spec.mode, title=f"{spec.controller}: {Path(spec.source).name}")
+    atomic_write(out / "summary.png", lambda tmp: fig.savefig(tmp, dpi=110))
+    return summary
+
+
+def run_sweep(spec: SweepSpec | str | Path, out_dir, *, scheduler: str | None = None,
+              workers: int | None = None, batch_seconds: float = DEFAULT_BATCH_SECONDS,
+              progress: Callable[[int, int], None] | None = None) -> SweepSummary:
+    """Run every case of a sweep on dask and write its folder.
+
+    Parameters
+    ----------
+    spec : SweepSpec or path
+        A loaded spec, or a spec file for `load_sweep_spec`.
+    out_dir : path
+        The sweep folder: new, empty, or an earlier run of the *same* spec (resumed).
+    scheduler : str, optional
+        Address of a running dask scheduler (``tcp://HOST:8786``).  Default: start a
+        ``LocalCluster`` of ``workers`` single-threaded worker processes and close it at the end;
+        a cluster given by address is left running (only this sweep's tasks are cancelled if it
+        is interrupted).
+    workers : int, optional
+        Worker processes of the local cluster (default 2); not allowed with ``scheduler``.
+    batch_seconds : float, default 0.05
+        Work per dask task (see the module notes on batching); 0 runs one case per task.
+    progress : callable, optional
+        ``progress(done, total)``, called once before any case runs (``done`` = cases already on
+        disk) and after each case is written.  An exception it raises stops the sweep (the cases
+        written so far stay; a rerun resumes).
+
+    Returns
+    -------
+    SweepSummary
+
+    Raises
+    ------
+    InputError
+        Bad arguments, or ``out_dir`` holds a different sweep (its ``spec.json`` differs) or other
+        rovlab output.
+    RovlabError
+        ``out_dir`` holds files rovlab did not write; the cluster cannot be started or reached,
+        or fails (not a case: a failing case is recorded with status "failed").
+
+    Notes
+    -----
+    Written: ``spec.json`` (the spec as loaded) first, ``cases/<case_id>.json`` as each case
+    finishes, then ``summary.csv``, ``summary.json`` and ``summary.png``.  Cases whose file
+    exists are not rerun, failed ones included (their failure is deterministic; delete the file
+    to rerun one).  The local cluster starts worker processes, so a script calling this needs
+    the ``if __name__ == "__main__":`` guard of multiprocessing.
+    """
+    if not isinstance(spec, SweepSpec):
+        spec = load_sweep_spec(spec)
+    if scheduler is not None and workers is not None:
+        raise InputError(f"--workers is for the local cluster; the cluster at {scheduler} has its own workers")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
+        raise InputError(f"--workers: must be a whole number >= 1, got {workers!r}")
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise InputError(f"--scheduler: an address such as tcp://HOST:8786, got {scheduler!r}")
+    if not (isinstance(batch_seconds, (int, float)) and batch_seconds >= 0):
+        raise InputError(f"batch_seconds: must be >= 0, got {batch_seconds!r}")
+
+    out = _prepare_folder(spec, out_dir)
+    cases = spec.cases()
+    total = len(cases)
+    pending = [c for c in cases if _read_record(out / "cases" / f"{c.case_id}.json", c.case_id) is None]
+    n_skipped = total - len(pending)
+    done = n_skipped
+    _log.info("sweep %s: %d cases, %d already in %s", spec.source, total, n_skipped, out)
+    if progress is not None:
+        progress(done, total)
+
+    written: set[str] = set()
+
+    def write(rec: dict) -> None:
+        nonlocal done
+        if rec["case_id"] in written:  # a batch dask ran twice: the first answer stands
+            return
+        written.add(rec["case_id"])
+        atomic_write_json(out / "cases" / f"{rec['case_id']}.json", rec)
+        done += 1
+        if progress is not None:
+            progress(done, total)
+
+    if pending:
+        with _dask_client(scheduler, workers) as client:
+            _run_on_cluster(client, spec, pending, write, float(batch_seconds), out)
+    return _write_summary(spec, out, cases, n_skipped)

@@ -1,0 +1,572 @@
+"""`SweepSpec`: a parameter sweep or Monte Carlo study described in a TOML file.
+
+A sweep varies controller design parameters, scenario fields and the vehicle's parametric
+uncertainty (paper 000's gain sweeps; paper 001 sec 8's added-mass and damping errors) and runs
+one closed-loop simulation per combination.  This module reads and checks the file and expands it
+into a deterministic list of `Case` objects; `rovlab.sweep.engine.run_sweep` runs them.
+
+The format is documented in ``docs/sweep.md``.  Every problem found in a spec file raises
+`rovlab.errors.InputError` naming the file and the key, before any simulation is run.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from rovlab.errors import InputError, RovlabError
+
+__all__ = ["Case", "Distribution", "SweepSpec", "load_sweep_spec", "NAMESPACES", "VEHICLE_FACTORS"]
+
+#: the parameter namespaces of [grid] and [monte_carlo] keys
+NAMESPACES = ("controller", "scenario", "vehicle")
+#: the `Vehicle.perturbed` factors a sweep can vary (``vehicle.added_mass``, ``vehicle.damping``)
+VEHICLE_FACTORS = ("added_mass", "damping")
+#: the special scenario parameter: the current's speed, keeping the scenario's attack and sideslip
+CURRENT_SPEED = "current_speed"
+#: the distributions of [monte_carlo] and the number of numbers each takes
+DISTRIBUTIONS = {"uniform": 2, "normal": 2, "integers": 2, "choice": None}
+#: refuse specs that expand to more cases than this (a typo such as a 1000-value list in each of
+#: four keys would otherwise build 1e12 Case objects before anything is reported)
+MAX_CASES = 1_000_000
+#: version of the spec.json layout; a change of the case expansion must bump it so that an old
+#: sweep folder is not resumed with differently numbered cases
+SPEC_FORMAT = 1
+
+_TOP_LEVEL = ("vehicle", "controller", "controller_dt", "scenario", "scenario_overrides", "grid",
+              "monte_carlo", "sweep")
+_SWEEP_KEYS = ("one_at_a_time",)
+
+
+def _scenario_fields() -> dict[str, dataclasses.Field]:
+    from rovlab.sim.scenario import Scenario
+
+    # meta is free-form provenance, not something a simulation responds to
+    return {f.name: f for f in dataclasses.fields(Scenario) if f.name != "meta"}
+
+
+def _is_real(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _plain(v):
+    """A TOML / numpy value as plain, JSON-ready Python (tuples become lists)."""
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, (list, tuple)):
+        return [_plain(x) for x in v]
+    if isinstance(v, dict):
+        return {str(k): _plain(x) for k, x in v.items()}
+    return v
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """One sampling distribution of a [monte_carlo] parameter.
+
+    Parameters
+    ----------
+    kind : {"uniform", "normal", "integers", "choice"}
+        ``uniform = [low, high]``, ``normal = [mean, std]``, ``integers = [low, high]`` (both
+        ends included) or ``choice = [value, ...]`` (each equally likely).
+    args : tuple
+        The numbers (or, for ``choice``, the values) of the file.
+    """
+
+    kind: str
+    args: tuple
+
+    def sample(self, rng: np.random.Generator):
+        """One draw from ``rng`` as a plain Python value."""
+        if self.kind == "uniform":
+            return float(rng.uniform(self.args[0], self.args[1]))
+        if self.kind == "normal":
+            return float(rng.normal(self.args[0], self.args[1]))
+        if self.kind == "integers":
+            return int(rng.integers(self.args[0], self.args[1] + 1))
+        # choice: index, not rng.choice, so a list of lists or of mixed types keeps its values
+        return _plain(self.args[int(rng.integers(len(self.args)))])
+
+    def to_dict(self) -> dict:
+        return {self.kind: _plain(list(self.args))}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One simulation of a sweep.
+
+    Parameters
+    ----------
+    case_id : str
+        Stable name, ``"c0007"`` for the eighth case of the expansion (zero-padded to the width
+        of the largest index, at least four digits); it names the case's result file.
+    params : dict
+        The swept parameters of this case, ``{"controller.Kp": 150, ...}``; parameters not listed
+        keep their spec value (one-at-a-time cases list only the one parameter they vary).
+    varied : str or None
+        One-at-a-time sweeps: the parameter this case varies; otherwise None.
+    """
+
+    case_id: str
+    params: dict
+    varied: str | None = None
+
+    def to_dict(self) -> dict:
+        out = {"case_id": self.case_id, "params": _plain(self.params)}
+        if self.varied is not None:
+            out["varied"] = self.varied
+        return out
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A checked sweep specification (see `load_sweep_spec` and ``docs/sweep.md``).
+
+    Parameters
+    ----------
+    source : str
+        The spec file.
+    controller : str
+        A name of `rovlab.control.registry.CONTROLLERS`.
+    scenario : str
+        The scenario as written: a preset name or a file path (relative to the spec file).
+    scenario_fields : dict
+        The base scenario every case starts from (preset or file, then ``[scenario_overrides]``
+        and ``controller_dt`` applied), as `Scenario` keyword arguments (JSON-ready).  The cases
+        are built from this, so workers never read the scenario file.
+    vehicle : str or None
+        The vehicle file as written (None: the shipped RRC ROV II).
+    vehicle_source : str
+        The vehicle file actually read (resolved path).
+    vehicle_text : str
+        Its content; the workers build the vehicle from it, so they need no shared file system.
+    vehicle_sha256 : str
+        SHA-256 of ``vehicle_text`` (part of `to_dict`, so a changed vehicle file is noticed on
+        resume).
+    mode : {"grid", "one_at_a_time", "monte_carlo"}
+    grid : dict of str to tuple
+        ``grid`` and ``one_at_a_time``: the values of each parameter, in file order.
+    distributions : dict of str to Distribution
+        ``monte_carlo``: the distribution of each parameter, in file order.
+    n, seed : int or None
+        ``monte_carlo``: number of samples and the seed of `numpy.random.default_rng`.
+    entries : dict
+        The file's content as read (JSON-ready); `to_dict` records it in ``spec.json``.
+    """
+
+    source: str
+    controller: str
+    scenario: str
+    scenario_fields: dict
+    vehicle: str | None
+    vehicle_source: str
+    vehicle_text: str = field(repr=False)
+    vehicle_sha256: str
+    mode: str
+    grid: dict = field(default_factory=dict)
+    distributions: dict = field(default_factory=dict)
+    n: int | None = None
+    seed: int | None = None
+    entries: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        """The swept parameter names, in file order."""
+        return tuple(self.distributions) if self.mode == "monte_carlo" else tuple(self.grid)
+
+    @property
+    def controller_dt(self) -> float:
+        """The controller sample time of the base scenario (s)."""
+        return float(self.scenario_fields["controller_dt"])
+
+    def base_scenario(self):
+        """The `Scenario` every case starts from."""
+        from rovlab.sim.scenario import Scenario
+
+        return Scenario(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in self.scenario_fields.items()})
+
+    def cases(self) -> list[Case]:
+        """The cases of the sweep, in a fixed order (the same spec always gives the same list).
+
+        ``grid``: the Cartesian product of the value lists, the last key varying fastest.
+        ``one_at_a_time``: each key's values in turn, the other parameters at their spec values.
+        ``monte_carlo``: ``n`` draws from ``numpy.random.default_rng(seed)``, case by case and
+        within a case in key order, so the first k cases do not depend on ``n``.
+        """
+        if self.mode == "monte_carlo":
+            rng = np.random.default_rng(self.seed)
+            rows = [{k: d.sample(rng) for k, d in self.distributions.items()} for _ in range(self.n)]
+            varied = [None] * len(rows)
+        elif self.mode == "one_at_a_time":
+            rows, varied = [], []
+            for k, values in self.grid.items():
+                rows += [{k: _plain(v)} for v in values]
+                varied += [k] * len(values)
+        else:
+            keys = list(self.grid)
+            rows = [dict(zip(keys, map(_plain, combo))) for combo in itertools.product(*self.grid.values())]
+            varied = [None] * len(rows)
+        width = max(4, len(str(max(len(rows) - 1, 0))))
+        return [Case(f"c{i:0{width}d}", p, v) for i, (p, v) in enumerate(zip(rows, varied))]
+
+    def to_dict(self) -> dict:
+        """What identifies the sweep (written to ``spec.json``; a resume needs it unchanged).
+
+        File paths appear as written, not resolved, so a sweep folder can be resumed after the
+        project is moved; the vehicle enters by its content hash and the scenario by its resolved
+        fields, so an edited vehicle or scenario file is noticed.
+        """
+        return {
+            "format": SPEC_FORMAT,
+            "entries": self.entries,
+            "vehicle_sha256": self.vehicle_sha256,
+            "base_scenario": _plain(self.scenario_fields),
+            "mode": self.mode,
+            "parameters": list(self.parameters),
+            "n_cases": self.n_cases(),
+        }
+
+    def n_cases(self) -> int:
+        """The number of cases `cases` returns (without building them)."""
+        if self.mode == "monte_carlo":
+            return int(self.n)
+        sizes = [len(v) for v in self.grid.values()]
+        return sum(sizes) if self.mode == "one_at_a_time" else math.prod(sizes)
+
+
+# --------------------------------------------------------------------------------------- loading
+class _Reader:
+    """Builds the messages of one spec file: ``FILE: KEY: what is wrong``."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def error(self, key: str, msg: str) -> InputError:
+        return InputError(f"{self.path}: {key}: {msg}" if key else f"{self.path}: {msg}")
+
+
+def _key(section: str, name: str) -> str:
+    # the TOML spelling of a parameter key, so the message can be pasted back into a search
+    return f'{section}."{name}"'
+
+
+def _flatten(section_data: dict, section: str, r: _Reader, *, leaf) -> dict:
+    """Parameter keys as ``namespace.name`` whether the file quotes them or uses dotted keys.
+
+    ``"controller.Kp" = [...]`` and ``controller.Kp = [...]`` are the same parameter; TOML turns
+    the second into nested tables, which this undoes.  ``leaf(value)`` says whether a table is a
+    value (a distribution) rather than a level of nesting.
+    """
+    out = {}
+
+    def walk(prefix, d):
+        for k, v in d.items():
+            name = f"{prefix}.{k}" if prefix else k
+            if isinstance(v, dict) and not leaf(v):
+                walk(name, v)
+            else:
+                if name in out:
+                    raise r.error(_key(section, name), "given twice (once quoted, once as a dotted key)")
+                out[name] = v
+
+    walk("", section_data)
+    return out
+
+
+def _check_parameter_name(name: str, controller: str, section: str, r: _Reader) -> None:
+    from rovlab.control.registry import DEFAULTS
+
+    key = _key(section, name)
+    ns, _, pname = name.partition(".")
+    if ns not in NAMESPACES or not pname:
+        raise r.error(key, f"unknown parameter namespace {ns!r}; a parameter is controller.<name>, "
+                           f"scenario.<field> or vehicle.{{{', '.join(VEHICLE_FACTORS)}}}")
+    if ns == "controller":
+        known = DEFAULTS[controller]
+        if pname not in known:
+            listed = ", ".join(known) or "none (its gains are fixed)"
+            raise r.error(key, f"controller {controller!r} has no design parameter {pname!r} "
+                               f"(its parameters: {listed})")
+    elif ns == "scenario":
+        fields = _scenario_fields()
+        if pname not in fields and pname != CURRENT_SPEED:
+            raise r.error(key, f"unknown scenario field {pname!r}; Scenario fields are "
+                               f"{', '.join(sorted(fields))} and {CURRENT_SPEED}")
+    elif pname not in VEHICLE_FACTORS:
+        raise r.error(key, f"unknown vehicle parameter {pname!r}; a sweep varies vehicle."
+                           f"{' or vehicle.'.join(VEHICLE_FACTORS)} (factors of Vehicle.perturbed)")
+
+
+def _is_integer_parameter(name: str, controller: str) -> bool:
+    """Whether a parameter only takes whole numbers (MPC horizon N, H-infinity order, seed)."""
+    from rovlab.control.registry import DEFAULTS
+
+    ns, _, pname = name.partition(".")
+    if ns == "controller":
+        d = DEFAULTS[controller][pname]
+        return isinstance(d, int) and not isinstance(d, bool)
+    if ns == "scenario" and pname in _scenario_fields():
+        d = _scenario_fields()[pname].default
+        return isinstance(d, int) and not isinstance(d, bool)
+    return False
+
+
+def _check_value(name: str, value, controller: str, key: str, r: _Reader) -> None:
+    """Reject values of the wrong kind at load time; values of the right kind that a design or a
+    scenario refuses (a negative gain, a negative current speed) fail their case instead, so one
+    bad corner of a grid does not stop the rest of it."""
+    from rovlab.control.registry import controller_parameters
+
+    ns, _, pname = name.partition(".")
+    if ns == "controller":
+        try:
+            controller_parameters(controller, {pname: value})
+        except InputError as exc:
+            raise r.error(key, f"value {value!r}: {exc}") from None
+        except (TypeError, ValueError):
+            raise r.error(key, f"value {value!r} is not a number or a list of numbers") from None
+    elif ns == "vehicle" or pname == CURRENT_SPEED:
+        if not _is_real(value) or not math.isfinite(value):
+            raise r.error(key, f"value {value!r} is not a finite number")
+
+
+def _read_grid(data, controller: str, r: _Reader) -> dict:
+    if not isinstance(data, dict):
+        raise r.error("grid", "must be a table of parameter = [values]")
+    flat = _flatten(data, "grid", r, leaf=lambda v: bool(set(v) & set(DISTRIBUTIONS)))
+    if not flat:
+        raise r.error("grid", "no parameters; list at least one, e.g. \"controller.Kp\" = [100, 150]")
+    out = {}
+    for name, values in flat.items():
+        key = _key("grid", name)
+        _check_parameter_name(name, controller, "grid", r)
+        if isinstance(values, dict):
+            raise r.error(key, "a distribution belongs in [monte_carlo]; [grid] takes a list of values")
+        if not isinstance(values, list):
+            raise r.error(key, f"must be a list of values, e.g. [{values!r}], got {values!r}")
+        if not values:
+            raise r.error(key, "empty list; give at least one value")
+        for v in values:
+            _check_value(name, v, controller, key, r)
+        out[name] = tuple(values)
+    return out
+
+
+def _read_distribution(name: str, d, controller: str, r: _Reader) -> Distribution:
+    key = _key("monte_carlo", name)
+    kinds = ", ".join(f"{k} = [...]" for k in DISTRIBUTIONS)
+    if not isinstance(d, dict) or len(d) != 1:
+        raise r.error(key, f"must be a distribution, one of {{{kinds}}}, got {d!r}")
+    (kind, args), = d.items()
+    if kind not in DISTRIBUTIONS:
+        raise r.error(key, f"unknown distribution {kind!r}; choose one of {', '.join(DISTRIBUTIONS)}")
+    if not isinstance(args, list) or not args:
+        raise r.error(key, f"{kind} needs a non-empty list, got {args!r}")
+    if kind == "choice":
+        for v in args:
+            _check_value(name, v, controller, key, r)
+        return Distribution(kind, tuple(args))
+    if len(args) != 2 or not all(_is_real(a) and math.isfinite(a) for a in args):
+        what = {"uniform": "[low, high]", "normal": "[mean, std]", "integers": "[low, high]"}[kind]
+        raise r.error(key, f"{kind} needs two finite numbers {what}, got {args!r}")
+    a, b = args
+    if kind in ("uniform", "integers") and a > b:
+        raise r.error(key, f"{kind} = {args!r}: low > high")
+    if kind == "normal" and b < 0:
+        raise r.error(key, f"normal = {args!r}: the standard deviation must be >= 0")
+    if kind == "integers" and not all(isinstance(x, int) for x in args):
+        raise r.error(key, f"integers = {args!r}: the bounds must be whole numbers")
+    if kind != "integers" and _is_integer_parameter(name, controller):
+        raise r.error(key, f"{name} takes whole numbers; use integers = [low, high] or choice = [...]")
+    if name.partition(".")[0] == "controller" and kind != "integers":
+        # a scalar draw sets every channel; check that this parameter accepts a number at all
+        _check_value(name, float(a), controller, key, r)
+    return Distribution(kind, (a, b))
+
+
+def _read_monte_carlo(data, controller: str, r: _Reader) -> tuple[dict, int, int]:
+    if not isinstance(data, dict):
+        raise r.error("monte_carlo", "must be a table with n, seed and parameter = {distribution}")
+    data = dict(data)
+    n, seed = data.pop("n", None), data.pop("seed", 0)
+    if n is None:
+        raise r.error("monte_carlo.n", "missing; give the number of samples, e.g. n = 20")
+    if not isinstance(n, int) or isinstance(n, bool) or n < 1:
+        raise r.error("monte_carlo.n", f"must be a whole number >= 1, got {n!r}")
+    if n > MAX_CASES:
+        raise r.error("monte_carlo.n", f"{n} samples is more than the {MAX_CASES} a sweep allows")
+    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+        raise r.error("monte_carlo.seed", f"must be a whole number >= 0, got {seed!r}")
+    # a distribution is a table of lists ({uniform = [..]}); a table of tables is a dotted key
+    flat = _flatten(data, "monte_carlo", r, leaf=lambda v: not any(isinstance(x, dict) for x in v.values()))
+    if not flat:
+        raise r.error("monte_carlo", "no parameters to sample; add e.g. "
+                                     "\"vehicle.added_mass\" = {uniform = [0.8, 1.2]}")
+    out = {}
+    for name, d in flat.items():
+        _check_parameter_name(name, controller, "monte_carlo", r)
+        out[name] = _read_distribution(name, d, controller, r)
+    return out, n, seed
+
+
+def _resolve(base: Path, p: str) -> Path:
+    q = Path(p).expanduser()
+    return q if q.is_absolute() else base / q
+
+
+def _read_vehicle(entry, r: _Reader) -> tuple[str, str, str]:
+    from rovlab.model.vehicle import Vehicle
+    from rovlab.vehicles.spec import shipped_vehicle_path
+
+    if entry is not None and not isinstance(entry, str):
+        raise r.error("vehicle", f"must be a file path (a string), got {entry!r}")
+    path = shipped_vehicle_path() if entry is None else _resolve(r.path.parent, entry)
+    try:
+        # the full model check here, so a bad vehicle file stops the sweep before any worker starts
+        v = Vehicle.from_file(path)
+        text = Path(v.source).read_text(encoding="utf-8")
+    except RovlabError as exc:
+        raise r.error("vehicle", str(exc)) from None
+    except OSError as exc:
+        raise r.error("vehicle", f"cannot read {path}: {exc.strerror or exc}") from None
+    return str(path), text, v.sha256
+
+
+def _read_scenario(entry, overrides, controller_dt, r: _Reader) -> dict:
+    from rovlab.sim.scenario import PRESETS, load_scenario
+
+    if not isinstance(entry, str) or (entry not in PRESETS and not Path(entry).suffix):
+        raise r.error("scenario", f"{entry!r} is neither a preset ({', '.join(PRESETS)}) nor a .toml / .json "
+                                  "scenario file")
+    if not isinstance(overrides, dict):
+        raise r.error("scenario_overrides", "must be a table of Scenario fields")
+    fields = _scenario_fields()
+    for k in overrides:
+        if k not in fields and k != CURRENT_SPEED:
+            raise r.error(f"scenario_overrides.{k}", f"unknown scenario field; Scenario fields are "
+                                                     f"{', '.join(sorted(fields))} and {CURRENT_SPEED}")
+    over = dict(overrides)
+    if controller_dt is not None:
+        if not _is_real(controller_dt) or not controller_dt > 0:
+            raise r.error("controller_dt", f"must be a number > 0 (s), got {controller_dt!r}")
+        if "controller_dt" in over and over["controller_dt"] != controller_dt:
+            raise r.error("scenario_overrides.controller_dt",
+                          f"{over['controller_dt']!r} contradicts controller_dt = {controller_dt!r}; give one")
+        over["controller_dt"] = float(controller_dt)
+    speed = over.pop(CURRENT_SPEED, None)
+    where = entry if entry in PRESETS else str(_resolve(r.path.parent, entry))
+    try:
+        sc = load_scenario(where, **over)
+        if speed is not None:
+            sc = dataclasses.replace(sc, current=(speed, sc.current[1], sc.current[2]))
+    except InputError as exc:
+        key = "scenario_overrides" if over or speed is not None else "scenario"
+        raise r.error(key, str(exc)) from None
+    except (TypeError, ValueError) as exc:
+        raise r.error("scenario_overrides", str(exc)) from None
+    return _plain(sc.to_dict())
+
+
+def load_sweep_spec(path: str | Path) -> SweepSpec:
+    """Read and check a sweep spec file (TOML; the format is in ``docs/sweep.md``).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The spec file.  Relative ``vehicle`` and ``scenario`` paths in it are relative to it.
+
+    Returns
+    -------
+    SweepSpec
+
+    Raises
+    ------
+    InputError
+        The file is missing or not TOML, or a key is unknown, missing or has a bad value: an
+        unknown parameter namespace or name (controller parameters are checked against
+        `rovlab.control.registry.DEFAULTS`), an empty value list, both or neither of [grid] and
+        [monte_carlo], a bad distribution, a bad vehicle or scenario.  The message starts with
+        the file and names the key.
+    """
+    from rovlab.control.registry import CONTROLLERS
+
+    p = Path(path).expanduser()
+    r = _Reader(p)
+    try:
+        raw = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise r.error("", "sweep spec file does not exist") from None
+    except IsADirectoryError:
+        raise r.error("", "is a directory, not a sweep spec file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise r.error("", f"cannot be read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise r.error("", f"not valid TOML: {exc}") from None
+    for k in raw:
+        if k not in _TOP_LEVEL:
+            raise r.error(k, f"unknown key; a sweep spec has {', '.join(_TOP_LEVEL)}")
+
+    controller = raw.get("controller")
+    if controller is None:
+        raise r.error("controller", f"missing; name the controller to sweep ({', '.join(CONTROLLERS)})")
+    if controller not in CONTROLLERS:
+        raise r.error("controller", f"{controller!r} is not a controller; choose one of {', '.join(CONTROLLERS)}")
+
+    sweep = raw.get("sweep", {})
+    if not isinstance(sweep, dict):
+        raise r.error("sweep", "must be a table")
+    for k in sweep:
+        if k not in _SWEEP_KEYS:
+            raise r.error(f"sweep.{k}", f"unknown key; [sweep] has {', '.join(_SWEEP_KEYS)}")
+    oat = sweep.get("one_at_a_time", False)
+    if not isinstance(oat, bool):
+        raise r.error("sweep.one_at_a_time", f"must be true or false, got {oat!r}")
+
+    has_grid, has_mc = "grid" in raw, "monte_carlo" in raw
+    if has_grid == has_mc:
+        raise r.error("grid" if has_grid else "", "give exactly one of [grid] and [monte_carlo]"
+                      + (" (both are present)" if has_grid else " (neither is present)"))
+    grid, dists, n, seed = {}, {}, None, None
+    if has_grid:
+        grid = _read_grid(raw["grid"], controller, r)
+        mode = "one_at_a_time" if oat else "grid"
+        count = sum(map(len, grid.values())) if oat else math.prod(map(len, grid.values()))
+        if count > MAX_CASES:
+            raise r.error("grid", f"expands to {count} cases, more than the {MAX_CASES} a sweep allows")
+    else:
+        if oat:
+            raise r.error("sweep.one_at_a_time", "applies to [grid] only, not to [monte_carlo]")
+        dists, n, seed = _read_monte_carlo(raw["monte_carlo"], controller, r)
+        mode = "monte_carlo"
+
+    names = list(grid or dists)
+    if "scenario.current" in names and f"scenario.{CURRENT_SPEED}" in names:
+        section = "grid" if has_grid else "monte_carlo"
+        raise r.error(_key(section, f"scenario.{CURRENT_SPEED}"),
+                      "cannot be swept together with scenario.current (it sets the current's speed)")
+
+    vehicle_source, vehicle_text, sha = _read_vehicle(raw.get("vehicle"), r)
+    scenario_entry = raw.get("scenario", "station-keeping-step")
+    scenario_fields = _read_scenario(scenario_entry, raw.get("scenario_overrides", {}),
+                                     raw.get("controller_dt"), r)
+    # the parameters in one spelling (quoted or dotted keys alike), so that re-spelling a key
+    # does not make a sweep folder refuse to resume
+    entries = dict(raw)
+    if has_grid:
+        entries["grid"] = {k: list(v) for k, v in grid.items()}
+    else:
+        entries["monte_carlo"] = {"n": n, "seed": seed, **{k: d.to_dict() for k, d in dists.items()}}
+    return SweepSpec(
+        source=str(p), controller=controller, scenario=scenario_entry, scenario_fields=scenario_fields,
+        vehicle=raw.get("vehicle"), vehicle_source=vehicle_source, vehicle_text=vehicle_text,
+        vehicle_sha256=sha, mode=mode, grid=grid, distributions=dists, n=n, seed=seed,
+        # TOML dates have no JSON form; their text is what identifies them
+        entries=json.loads(json.dumps(_plain(entries), default=str)),
+    )
