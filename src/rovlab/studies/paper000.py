@@ -168,9 +168,14 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
                       "final_velocity": dict(zip(NU_NAMES, r.groups["state"].values[-1, :6].tolist()))}
         res[name] = (r, rate)
     # the natural order, for the record: why every structure keeps Edmunds' pairing
+    nat = DecentralizedMPCDesign(scaling=None, blocks=((0, 1), (2, 3)))
     try:
-        DecentralizedMPCDesign(scaling=None, blocks=((0, 1), (2, 3))).design(G)
-        natural = "designed"
+        nat.design(G)
+        bad = [k for k, dd in enumerate(nat.designs_) if not dd.stable_]
+        natural = ("designable, but the unconstrained loop of block(s) "
+                   f"{', '.join(str(nat.block_plants_[k].output_labels) for k in bad)} is not "
+                   "asymptotically stable (T1, T2 have no authority over v, T3, T4 none over u)"
+                   if bad else "designable and stable")
     except DesignError as exc:
         natural = f"not designable: {exc}"
     out = StageOutput({"scaling_mpc": {"setpoint": list(VELOCITY_SETPOINT), "runs": runs,
@@ -220,8 +225,9 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
                 "the scaling is a scalar per block with post = c I and pre = I / c, which leaves a "
                 "quadratic MPC cost's optimum unchanged: this MPC equals the unscaled one"))
     out.text = (f"Set point u = v = {VELOCITY_SETPOINT[0]:g} m/s from rest (the paper's is lost; it says "
-                "the vehicle moves diagonally; the sway damping allows at most 0.093 m/s), thrust within +-70 N and its rate within {MPC_RATE_LIMIT:g} N/s.  Each "
-                f"structure keeps Edmunds' pairing; the decentralized design in the listed order is {natural}.")
+                "the vehicle moves diagonally; the sway damping allows at most 0.093 m/s), thrust within "
+                f"+-70 N and its rate within {MPC_RATE_LIMIT:g} N/s.  Each structure keeps Edmunds' pairing; "
+                f"the decentralized design in the listed order (T1, T2 -> u, v | T3, T4 -> w, r) is {natural}.")
     return out
 
 
