@@ -556,13 +556,29 @@ def main(argv: Optional[list[str]] = None) -> int:
 
     A RovlabError becomes one message on stderr and status 2; usage errors keep click's status 2.
     """
+    import signal
+
+    def _terminate(signum, frame):  # SIGTERM: unwind like Ctrl-C, so temporary output is removed
+        raise KeyboardInterrupt
+
+    previous = None
     try:
-        app(args=argv, standalone_mode=False, prog_name="rovlab")
+        previous = signal.signal(signal.SIGTERM, _terminate)
+    except ValueError:  # not the main thread (e.g. called from a worker): leave signals alone
+        pass
+    try:
+        rv = app(args=argv, standalone_mode=False, prog_name="rovlab")
+        # typer (standalone_mode=False) turns Ctrl-C into a *returned* exit code (click's Abort
+        # handling); a command returns None otherwise
+        if isinstance(rv, int) and rv != 0:
+            if rv == 130:
+                err_console.print("rovlab: interrupted (nothing half-written was left at --out)", markup=False)
+            return rv
     except RovlabError as exc:
         err_console.print(f"rovlab: error: {exc}", style="bold red", markup=False, highlight=False)
         return 2
     except (typer.Abort, KeyboardInterrupt):
-        err_console.print("rovlab: interrupted", markup=False)
+        err_console.print("rovlab: interrupted (nothing half-written was left at --out)", markup=False)
         return 130
     except typer.Exit as exc:  # --help and friends
         return int(getattr(exc, "exit_code", 0) or 0)
@@ -570,6 +586,9 @@ def main(argv: Optional[list[str]] = None) -> int:
         show = getattr(exc, "show", None)
         show() if show else err_console.print(f"rovlab: error: {exc}", markup=False)
         return int(getattr(exc, "exit_code", 2))
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return 0
 
 

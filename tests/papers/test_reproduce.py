@@ -122,16 +122,39 @@ def test_same_seed_gives_a_byte_identical_results_json(report, tmp_path):
     assert (again / "results.json").read_bytes() == (report / "results.json").read_bytes()
 
 
-def test_a_failing_run_leaves_no_report_and_bad_options_exit_2(tmp_path, monkeypatch):
-    from rovlab.studies import paper001
+def test_the_seed_reaches_the_noise(tmp_path, monkeypatch):
+    from rovlab.studies import paper000, paper001
 
-    def boom(ctx):
-        raise RuntimeError("interrupted")
+    monkeypatch.setattr(paper001, "STAGES", tuple(s for s in paper001.STAGES if s.key == "table2"))
+    monkeypatch.setattr(paper000, "STAGES", ())
+    t2 = []
+    for seed in (1, 2):
+        out = tmp_path / f"s{seed}"
+        assert main(["reproduce", "--quick", "--seed", str(seed), "--out", str(out)]) == 0
+        t2.append(json.loads((out / "results.json").read_text())["paper001"]["table2"])
+    assert t2[0] != t2[1]
 
-    monkeypatch.setattr(paper001, "STAGES", (paper001.STAGES[1], paper001.Stage("x", "x", boom)))
+
+def test_report_tables_are_well_formed_and_free_of_code_reprs(report):
+    md = (report / "REPRODUCTION.md").read_text()
+    for line in md.splitlines():
+        if line.startswith("| "):
+            # five columns: a '|' inside a cell must be escaped
+            assert len(re.findall(r"(?<!\\)\|", line)) == 6, line
+    for text in (md, (report / "index.html").read_text()):
+        assert "{'" not in text and "':" not in text  # no Python dict printed into the prose
+
+
+def test_an_interrupted_run_leaves_no_report_and_bad_options_exit_2(tmp_path, monkeypatch):
+    from rovlab.studies import paper000, paper001
+
+    def interrupt(ctx):
+        raise KeyboardInterrupt  # what Ctrl-C (and SIGTERM, see rovlab.cli.main) raise mid-stage
+
+    monkeypatch.setattr(paper001, "STAGES", (paper001.STAGES[1], paper001.Stage("x", "x", interrupt)))
+    monkeypatch.setattr(paper000, "STAGES", ())
     out = tmp_path / "broken"
-    with pytest.raises(RuntimeError):
-        main(["reproduce", "--quick", "--out", str(out)])
+    assert main(["reproduce", "--quick", "--out", str(out)]) == 130
     assert not out.exists() and not list(tmp_path.iterdir())
     assert main(["reproduce", "--only", "paper002", "--out", str(tmp_path / "b")]) == 2
     assert main(["reproduce", "--vehicle", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "c")]) == 2
@@ -144,10 +167,15 @@ def test_a_stage_that_cannot_be_done_is_reported_and_the_others_run(tmp_path, mo
     def cannot(ctx):
         raise DesignError("no gamma below the limit")
 
-    monkeypatch.setattr(paper001, "STAGES", (paper001.STAGES[1], paper001.Stage("hinf", "H-inf", cannot)))
+    def bug(ctx):
+        raise np.linalg.LinAlgError("Singular matrix")
+
+    monkeypatch.setattr(paper001, "STAGES", (paper001.STAGES[1], paper001.Stage("hinf", "H-inf", cannot),
+                                             paper001.Stage("lib", "lib", bug)))
     out = tmp_path / "partial"
     assert main(["reproduce", "--quick", "--only", "paper001", "--out", str(out)]) == 2
     res = json.loads((out / "results.json").read_text())
-    assert res["errors"] == {"paper001.hinf": "no gamma below the limit"}
+    assert res["errors"] == {"paper001.hinf": "no gamma below the limit",
+                             "paper001.lib": "LinAlgError: Singular matrix"}
     assert "drag" in res["paper001"]
     assert "Stage failed" in (out / "REPRODUCTION.md").read_text()

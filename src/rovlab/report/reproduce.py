@@ -126,11 +126,12 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
             t0 = time.perf_counter()
             try:
                 so = st.run(ctx)
-            except RovlabError as exc:
-                # one stage that cannot be done for this vehicle (a design condition fails, a part
-                # is missing) is reported, and the others still run
-                so = paper001.StageOutput({}, text=f"**Stage failed**: {exc}")
-                errors[f"{paper}.{st.key}"] = str(exc)
+            except Exception as exc:  # noqa: BLE001 - Ctrl-C / SIGTERM (BaseException) still abort
+                # one stage that cannot be done for this vehicle (a design condition fails, a
+                # library refuses its numbers) is reported, and the others still run
+                msg = str(exc) if isinstance(exc, RovlabError) else f"{type(exc).__name__}: {exc}"
+                so = paper001.StageOutput({}, text=f"**Stage failed**: {msg}")
+                errors[f"{paper}.{st.key}"] = msg
             timings[f"{paper}.{st.key}"] = time.perf_counter() - t0
             results.setdefault(paper, {}).update(so.results)
             for name, rows in so.tables.items():
@@ -172,8 +173,9 @@ def _markdown(results, sections, quick) -> str:
             L += ["| quantity | paper | rovlab | difference | explanation |", "| --- | --- | --- | --- | --- |"]
             for r in so.comparisons:
                 unit = f" ({r['unit']})" if r.get("unit") else ""
-                L.append(f"| {r['quantity']}{unit} | {_fmt(r['paper'])} | {_fmt(r['rovlab'])} | {_diff(r)} | "
-                         f"{r['explanation']} |")
+                cells = (f"{r['quantity']}{unit}", _fmt(r["paper"]), _fmt(r["rovlab"]), _diff(r), r["explanation"])
+                # a '|' inside a cell (norms, |G|, block lists) would split the row
+                L.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
             L.append("")
         for stem, cap in so.figures:
             L.append(f"- figure: [{cap}](figures/{stem}.png)")
@@ -221,5 +223,8 @@ def _html(results, sections, quick) -> str:
         for stem, cap in so.figures:
             H.append(f"<figure><img src='figures/{e(stem)}.png' alt='{e(cap)}'>"
                      f"<figcaption>{e(cap)} (<a href='figures/{e(stem)}.pdf'>PDF</a>)</figcaption></figure>")
+        if so.tables:
+            H.append("<p>Tables: " + ", ".join(f"<a href='tables/{e(n)}.csv'>{e(n)}.csv</a>" for n in so.tables)
+                     + "</p>")
     H.append("</body></html>")
     return "\n".join(H) + "\n"

@@ -76,12 +76,14 @@ def coupling(ctx: StudyContext) -> StageOutput:
         for k in ("row_2norm", "col_2norm"):
             why = {"unscaled": f"two-norm over the frequency grid ({grid}) of the row / column "
                                "dominance ratios: grid-dependent, the paper's grid is not printed",
-                   "edmunds": "rovlab's Edmunds balance leaves the rank-4 tau_c plant with the "
-                              "same pattern as the paper (Edmunds equal to one-norm)",
+                   "edmunds": "Edmunds balances |G0| at 10 rad/s only; the two-norm runs over the "
+                              "whole grid, where the balance does not hold (grid not printed); the "
+                              "paper's pattern, Edmunds equal to one-norm, is reproduced",
                    "one_norm": "one-norm = the Sinkhorn step of Edmunds without reordering: the paper's "
                                "equal Edmunds / one-norm numbers are reproduced as equal",
-                   "perron_frobenius": "Mees' row scaling on the Edmunds-paired plant; the paper does not "
-                                       "say which PF variant it used"}[name]
+                   "perron_frobenius": "Mees' row scaling on the Edmunds-paired plant minimises the row "
+                                       "measure; it leaves the columns unbalanced (hence the large column "
+                                       "norm); the paper does not say which PF variant it used"}[name]
             out.comparisons.append(_row(f"{name} {k.replace('_2norm', '')} dominance 2-norm", pd[k],
                                         dom[name][k], why))
     out.comparisons.append(_row(
@@ -207,7 +209,8 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
         _save(ctx, fig, stem, cap + " of the decentralized MPC with Edmunds, one-norm, Perron-Frobenius "
               "and no magnitude scaling", out)
     tot = {k: sum(x["two_norm"].values()) for k, x in runs.items()}
-    best = min(tot, key=tot.get)
+    low = min(tot.values())
+    best = " = ".join(k for k in tot if abs(tot[k] - low) <= 1e-9 * max(1.0, low))
     out.tables = {"scaling_mpc": [{"scaling": k, **{f"two_norm_{n}": x["two_norm"][n] for n in NU_NAMES},
                                    "two_norm_total": tot[k], "max_rate": x["max_abs_thrust_rate_command"],
                                    "max_thrust": x["max_abs_thrust_command"]} for k, x in runs.items()]}
@@ -218,12 +221,18 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
                                 "same MPC tuning (p = 2, N = 4, Tp = 3 s, R = 1) on every scaled plant: "
                                 "the scaling sets the relative weight of the loops"))
     for k, x in runs.items():
-        pp = np.asarray(x["post_times_pre"])
-        if np.allclose(pp, 1.0, rtol=1e-3) and k != "none":
+        if k == "none":
+            continue
+        sck = scalings[k]
+        post_d = np.abs(np.asarray(sck.post)[np.arange(len(sck.output_order)), list(sck.output_order)])
+        pre_d = np.abs(np.asarray(sck.pre)[list(sck.input_order), np.arange(len(sck.input_order))])
+        scalar = all(np.allclose(post_d[list(b)], post_d[b[0]], rtol=1e-4)
+                     and np.allclose(post_d[list(b)] * pre_d[list(b)], 1.0, rtol=1e-4) for b in sck.blocks)
+        if scalar:
             out.comparisons.append(_row(
-                f"{k}: post x pre per loop", None, float(pp.mean()),
-                "the scaling is a scalar per block with post = c I and pre = I / c, which leaves a "
-                "quadratic MPC cost's optimum unchanged: this MPC equals the unscaled one"))
+                f"{k}: per-block scaling", None, "c I on the outputs, I / c on the inputs",
+                "a scalar per block with post x pre = 1 leaves each block's MPC problem (Q on the "
+                "outputs, R on the input rates) unchanged: this MPC equals the unscaled one"))
     out.text = (f"Set point u = v = {VELOCITY_SETPOINT[0]:g} m/s from rest (the paper's is lost; it says "
                 "the vehicle moves diagonally; the sway damping allows at most 0.093 m/s), thrust within "
                 f"+-70 N and its rate within {MPC_RATE_LIMIT:g} N/s.  Each structure keeps Edmunds' pairing; "
@@ -238,7 +247,7 @@ def table1(ctx: StudyContext) -> StageOutput:
 
     from rovlab.control.registry import build_controller
     from rovlab.metrics.performance import performance_metrics
-    from rovlab.sim.scenario import PRESETS, load_scenario
+    from rovlab.sim.scenario import load_scenario
     from rovlab.sim.simulate import simulate
 
     v = ctx.vehicle
@@ -292,12 +301,14 @@ def table1(ctx: StudyContext) -> StageOutput:
              f"max |w|; with the {spd:g} m/s current the heave drag is small (a faster current "
              "exceeds the thrusters, see the notes)", "m/s"),
     ]
+    sat_txt = ", ".join(f"{k} {e['saturated_samples']}" for k, e in extra.items())
     out.text = (f"Every controller gets the same command: the station-keeping step "
-                f"{tuple(sc.eta_ref)} under a {spd:g} m/s current at 45 deg attack and sideslip "
-                f"(`rovlab simulate --scenario current`; {sc.duration:g} s).  The paper's current "
-                "speed is not printed; with the drag-test damping (1029.5 N s/m in sway and heave) "
-                "0.5 m/s already needs more sideways thrust than the inclined thrusters have.  "
-                f"Preset: {PRESETS['current']}.")
+                f"{list(sc.eta_ref)} (m, rad) under a {spd:g} m/s current at {np.degrees(a):.0f} deg attack "
+                f"and {np.degrees(b):.0f} deg sideslip (rovlab simulate --scenario current; {sc.duration:g} s). "
+                "The paper's current speed is not printed.  With the drag-test damping (1029.5 N s/m in "
+                f"sway and heave) even this current saturates the thrusters of some controllers (saturated "
+                f"samples of {int(round(sc.duration / 0.01))}: {sat_txt}); faster currents are beyond "
+                "what the thrusters can hold.")
     return out
 
 
@@ -326,6 +337,11 @@ def robust(ctx: StudyContext) -> StageOutput:
         _row("robust performance mu peak", "< 1", d["mu_peak"],
              "structured singular value upper bound (SLICOT AB13MD) over the frequency grid"),
     ]
+    finite = [c["speed"] for c in d["current_sweep"] if c["stable"]]
+    out.comparisons.append(_row(
+        "Fig. 14: speeds with a finite H-infinity norm", "1-10 m/s (norm rising after 3)", str(finite),
+        "above the robust limit the loop is unstable, so its H-infinity norm is infinite (null in "
+        "results.json; the peak gain is kept as linf_norm)"))
     out.text = (f"Unconstrained decentralized MPC in LTI form (states: observer estimate and command) "
                 f"on the hover thrust plant; current at {d['current_attack_deg']:g} deg attack and "
                 f"{d['current_sideslip_deg']:g} deg sideslip, speeds {list(speeds)} m/s, the limit "
@@ -426,14 +442,20 @@ def gain_sweeps(ctx: StudyContext) -> StageOutput:
         for k, pts in per.items():
             ok = [p for p in pts if p["two_norm"] is not None]
             if len(ok) >= 2:
-                lo, hi = min(p["two_norm"] for p in ok), max(p["two_norm"] for p in ok)
+                settled = [p for p in ok if p["stable"]]
+                use = settled if len(settled) >= 2 else ok
+                lo, hi = min(p["two_norm"] for p in use), max(p["two_norm"] for p in use)
+                unsettled = [p["value"] for p in pts if not p["stable"]]
                 out.comparisons.append(_row(
                     f"{lab} {k}: two-norm range over the sweep", None, f"{lo:.3g} .. {hi:.3g}",
-                    "the paper shows the curves only; " + ("sensitive" if hi > 1.5 * lo else "insensitive")
-                    + f" over {ok[0]['value']:g} .. {ok[-1]['value']:g}"))
-    spread = {k: (max(p["two_norm"] for p in pts if p["two_norm"] is not None)
-                  / min(p["two_norm"] for p in pts if p["two_norm"] is not None))
-              for k, pts in results.get("MPC", {}).items() if any(p["two_norm"] for p in pts)}
+                    f"the paper shows the curves only; {100 * (hi / lo - 1):.0f} % variation over "
+                    f"{pts[0]['value']:g} .. {pts[-1]['value']:g}"
+                    + (f" (not settled, left out: {unsettled})" if unsettled and use is settled else
+                       (f" (not settled at {unsettled})" if unsettled else ""))))
+    spread = {k: (max(p["two_norm"] for p in pts if p["two_norm"] is not None and p["stable"])
+                  / min(p["two_norm"] for p in pts if p["two_norm"] is not None and p["stable"]))
+              for k, pts in results.get("MPC", {}).items()
+              if sum(1 for p in pts if p["two_norm"] is not None and p["stable"]) >= 2}
     if spread:
         worst = max(spread, key=spread.get)
         out.comparisons.insert(0, _row(

@@ -378,7 +378,8 @@ def table2(ctx: StudyContext) -> StageOutput:
         results[label] = r
     r = results["PD-Hinf"]
     _save(ctx, plot_states(r, "eta", title="Fig. 17 (top): PD-H-infinity, position and attitude"),
-          "fig17_pd_hinf_pose", "Fig. 17 (top): positions under tether drift and model error, PD-H-infinity", out)
+          "fig17_pd_hinf_pose", "Fig. 17 (top): positions under " + ("tether drift and " if has_tether else "")
+          + "model error, PD-H-infinity", out)
     _save(ctx, plot_states(r, "nu", title="Fig. 17 (bottom): PD-H-infinity, body velocities"),
           "fig17_pd_hinf_velocity", "Fig. 17 (bottom): body velocities, PD-H-infinity", out)
     fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
@@ -400,40 +401,70 @@ def table2(ctx: StudyContext) -> StageOutput:
     out.tables = {"table2": [{"controller": k, **{n: table[k][n] for n in ETA_NAMES},
                               **{f"paper_{n}": PAPER_TABLE2[k][n] for n in ETA_NAMES}} for k in table]}
     best = min(table, key=lambda k: np.linalg.norm([table[k][n] for n in ("x", "y", "z")]))
-    sat = {k: metrics[k]["saturated_samples"] for k in metrics}
-    why = {
-        "x": "horizontal tether pull in rovlab's catenary is small ({fh:.1f} N at 20 m drift), so "
-             "the surge spread is set by noise and the depth loss; the paper's tether pulled harder",
-        "z": "the tether's {fz:.0f} N downward pull exceeds the 96 N the inclined thrusters can lift: "
-             "every controller loses depth slowly (saturated samples: {sat})",
-        "phi": "roll and pitch are self-righting and overdamped (zeta ~ 2.7); their spread comes "
-               "from noise and the thrusters' moments",
-    }
-    why["y"], why["theta"], why["psi"] = why["x"], why["phi"], ("heading: the yaw loop rejects the "
-                                                                "tether moment; spread from noise")
+    lift = vertical_thrust_capacity(v)
     pull = plant.tether_fit.force(*TABLE2_DRIFT) if has_tether else np.zeros(3)
-    fmt = {"fh": float(np.hypot(pull[0], pull[1])), "fz": float(pull[2]),
-           "sat": ", ".join(f"{k} {metrics[k]['saturated_samples']}" for k in metrics)}
+    fh, fz = float(np.hypot(pull[0], pull[1])), float(pull[2])
+    sat = ", ".join(f"{k} {metrics[k]['saturated_samples']}" for k in metrics)
+    n_samples = int(round(duration / 0.01))
+    zr, zp = roll_pitch_damping_ratios(v)
+    if has_tether:
+        hor = (f"the horizontal tether pull at the full drift is {fh:.1f} N in rovlab's catenary, so the "
+               "{axis} spread is set by noise, the model error and the saturated thrusters; the paper's "
+               "tether evidently pulled harder")
+        if fz > lift:
+            vert = (f"the tether's {fz:.0f} N downward pull exceeds the {lift:.0f} N the thrusters can "
+                    f"lift: every controller loses depth slowly (saturated samples of {n_samples}: {sat})")
+        else:
+            vert = (f"the tether pulls {fz:.0f} N down, within the {lift:.0f} N the thrusters can lift "
+                    f"(saturated samples of {n_samples}: {sat})")
+    else:
+        hor = "no tether in the vehicle file: the {axis} spread comes from the model error and the noise"
+        vert = f"no tether: the depth spread comes from the model error and the noise (saturated samples: {sat})"
+    why = {"x": hor.format(axis="surge"), "y": hor.format(axis="sway"), "z": vert,
+           "phi": f"roll is self-righting, damping ratio {zr:.2g} (linear damping over 2 sqrt(M44 W BG)); "
+                  "its spread comes from noise and the thrusters' moments",
+           "theta": f"pitch is self-righting, damping ratio {zp:.2g}; its spread comes from noise and the "
+                    "tether's moment at the attachment" if has_tether else
+                    f"pitch is self-righting, damping ratio {zp:.2g}; spread from noise",
+           "psi": "the yaw loop rejects the moments; spread from noise and coupling"}
     for k in table:
         for n in ETA_NAMES:
-            out.comparisons.append(_row(f"std {n}, {k}", PAPER_TABLE2[k][n], table[k][n],
-                                        why[n].format(**fmt), "m" if n in "xyz" else "rad"))
+            out.comparisons.append(_row(f"std {n}, {k}", PAPER_TABLE2[k][n], table[k][n], why[n],
+                                        "m" if n in "xyz" else "rad"))
     order_paper = sorted(PAPER_TABLE2, key=lambda k: np.linalg.norm([PAPER_TABLE2[k][n] for n in "xyz"]))
     order_ours = sorted(table, key=lambda k: np.linalg.norm([table[k][n] for n in "xyz"]))
     out.text = (
-        f"Run (the print leaves these open; all assumed): set point {TABLE2_SETPOINT} (the garbled "
+        f"Run (the print leaves these open; all assumed): set point {list(TABLE2_SETPOINT)} (the garbled "
         "'[ ]T0015.000' read as z = 1.5 m), the vehicle starting there, so the standard deviation "
-        f"measures regulation; the boat drifting {TABLE2_DRIFT} m over 20 s; the simulated vehicle "
-        f"with added mass x{TABLE2_UNCERTAINTY['added_mass']} and damping x{TABLE2_UNCERTAINTY['damping']} "
-        "(controllers designed on the nominal one); seeded measurement noise "
-        f"(0.002 m/s, rad/s on nu; 0.005 m, 0.002 rad on eta); {duration:g} s.  "
-        f"Ranking by position spread: paper {' < '.join(order_paper)}, rovlab {' < '.join(order_ours)} "
-        f"(rovlab's smallest: {best}).  Thrust saturated in {sat} samples: with the ROV at 100 m "
-        "the tether pulls about 100 N down, more than the inclined thrusters can lift "
-        "(2 x 0.97 x 70 x cos 45 = 96 N), so every controller loses depth slowly and the sway/heave "
-        "thrusters have no margin left; the paper's large y and PD z spreads are consistent with "
-        "that.  The paper's PD-LQG/LTR row has negative entries, so its numbers may be means.")
+        "measures regulation; "
+        + (f"the boat drifting {TABLE2_DRIFT[0]:g} m in x and {TABLE2_DRIFT[1]:g} m in y over 20 s; "
+           if has_tether else "no tether in this vehicle file; ")
+        + f"the simulated vehicle with added mass x{TABLE2_UNCERTAINTY['added_mass']} and damping "
+        f"x{TABLE2_UNCERTAINTY['damping']} (controllers designed on the nominal one); seeded measurement "
+        f"noise (0.002 m/s and rad/s on nu; 0.005 m and 0.002 rad on eta); {duration:g} s.  "
+        f"Ranking by position spread (norm of x, y, z): paper table {' < '.join(order_paper)} (its text "
+        f"says PD-H-infinity has the smallest spread, which its own table contradicts in y), rovlab "
+        f"{' < '.join(order_ours)}.  The paper's PD-LQG/LTR row has negative entries, so its numbers "
+        "may be means.")
     return out
+
+
+def vertical_thrust_capacity(vehicle) -> float:
+    """Largest upward force (N) the thrusters can deliver in steady state (-Z, z down)."""
+    al = vehicle.allocation
+    gain = 1.0 if vehicle.thruster_model == "static" else float(vehicle.params.tp[0, 1])
+    Tz = np.asarray(al.T)[2]
+    return gain * float(np.sum(np.maximum(-Tz * al.f_max, -Tz * al.f_min)))
+
+
+def roll_pitch_damping_ratios(vehicle) -> tuple:
+    """Damping ratios of the self-righting roll and pitch modes, D / (2 sqrt(M W BG))."""
+    p = vehicle.params
+    k = p.B * float(np.asarray(p.r_G)[2] - np.asarray(p.r_B)[2])  # B BG (= W BG at neutral buoyancy)
+    if k <= 0:
+        return float("nan"), float("nan")
+    M = vehicle.M
+    return (float(p.Dl[3] / (2 * np.sqrt(M[3, 3] * k))), float(p.Dl[4] / (2 * np.sqrt(M[4, 4] * k))))
 
 
 @dataclass(frozen=True)

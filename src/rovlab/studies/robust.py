@@ -804,10 +804,14 @@ def current_sweep(vehicle, K_lti, speeds: Sequence[float] = tuple(range(11)),
     speed by 1 m/s to 10 m/s with attack = sideslip = 45 deg and reports the loop robust up to
     about 3 m/s, the norms rising sharply beyond.
 
-    The current changes the linear plant only through the velocity-dependent terms at the
-    relative velocity ``nu_r = -nu_c``: the Coriolis and added-mass (Munk) terms and, when a
-    vehicle has quadratic damping, ``2 D_q |nu_r|``.  The shipped RRC ROV II has linear damping
-    only, so its sensitivity to current comes from the added-mass Coriolis terms alone.
+    The current changes the linear plant through the terms at the relative velocity
+    ``nu_r = nu - R(Theta)^T v_c``: the Coriolis and added-mass (Munk) terms, ``2 D_q |nu_r|`` for
+    quadratic damping, and -- the one that matters for the shipped RRC ROV II -- the attitude
+    dependence of the body-frame current: the drag ``D R(Theta)^T v_c`` changes with roll and
+    pitch, ``d/dTheta ~ D V_c``, against the hydrostatic restoring stiffness ``W BG``.  Measured on
+    the shipped vehicle: the speed at which det G(0) changes sign is 0.353 m/s, unchanged with the
+    added mass scaled by 1e-6 or 2, doubled with BG doubled (0.70 m/s) and halved with the
+    damping doubled (0.17 m/s), i.e. proportional to ``W BG / D``.
 
     Parameters
     ----------
