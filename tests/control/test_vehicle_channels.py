@@ -113,3 +113,39 @@ def test_the_velocity_mpc_tracks_a_velocity_set_point(rov):
     nu = r.groups["state"].values[-1, :6]
     assert m["stable"] and np.allclose(nu[[0, 1, 2, 5]], [0.08, 0.05, 0.0, 0.02], atol=2e-3)
     assert np.abs(r.groups["thrust_command"].values).max() <= 70.0 + 1e-9
+
+
+@pytest.mark.parametrize("name", [c for c in CONTROLLERS if c not in VELOCITY_CONTROLLERS])
+def test_every_controller_closes_a_stable_loop_on_the_linear_model(rov, name):
+    """The vehicle's linear hover model (thrust in, first-order thruster states) under each
+    controller, from a small pose offset (no saturation, SMC inside its layer): the loop decays,
+    and its dominant poles, estimated from the response (Prony), are in the left half-plane."""
+    import control
+
+    from rovlab.linear.linearize import linearize
+
+    from _poles import prony_poles
+
+    dt = 0.01
+    sys = linearize(rov, inputs="thrust", outputs="state", thruster_states=True).sys
+    Gd = control.c2d(sys, dt, "zoh")
+    c = build_controller(name, rov, dt)
+    c.reset()
+    x = np.zeros(sys.nstates)
+    x[6:12] = [0.05, -0.04, 0.03, 0.0, 0.0, 0.02]  # 5 cm, 4 cm, 3 cm, 0.02 rad off the set point
+    ref = np.zeros(12)
+    Tp = rov.allocation.T_pinv
+    traj = []
+    for k in range(int(60.0 / dt)):
+        y = (Gd.C @ x)[:12]
+        u = np.asarray(c.step(k * dt, y, ref), float)
+        f = u if getattr(c, "output_kind", "tau_c") == "thrust" else Tp @ u
+        assert np.all(np.abs(f) < 70.0), "the offset is small: the loop stays linear"
+        x = Gd.A @ x + Gd.B @ f
+        traj.append(y[6:12].copy())
+    traj = np.array(traj)
+    e0 = np.abs(traj[0]).max()
+    assert np.abs(traj[-500:]).max() < 0.05 * e0  # settled to 5 % within 60 s
+    poles = prony_poles(traj[:3000, 0] + traj[:3000, 1] + traj[:3000, 2], 4, dt)
+    dominant = poles[np.argmax(poles.real)]
+    assert dominant.real < 0
