@@ -99,6 +99,7 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
     """
     from rovlab.model.vehicle import Vehicle
     from rovlab.studies import paper000, paper001
+    from rovlab.studies.stage import StageOutput, StudyContext
 
     if only not in (None, "paper000", "paper001"):
         raise InputError(f"--only: {only!r}; choose paper000 or paper001")
@@ -119,7 +120,7 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         tables = tmp / "tables"
         figs.mkdir()
         tables.mkdir()
-        ctx = paper001.StudyContext(vehicle=vehicle, figures=figs, quick=quick, seed=seed)
+        ctx = StudyContext(vehicle=vehicle, figures=figs, quick=quick, seed=seed)
         for i, (paper, st) in enumerate(plan):
             if progress:
                 progress(i, total, f"{paper}: {st.title}")
@@ -130,7 +131,7 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
                 # one stage that cannot be done for this vehicle (a design condition fails, a
                 # library refuses its numbers) is reported, and the others still run
                 msg = str(exc) if isinstance(exc, RovlabError) else f"{type(exc).__name__}: {exc}"
-                so = paper001.StageOutput({}, text=f"**Stage failed**: {msg}")
+                so = StageOutput({}, text=f"**Stage failed**: {msg}")
                 errors[f"{paper}.{st.key}"] = msg
             timings[f"{paper}.{st.key}"] = time.perf_counter() - t0
             results.setdefault(paper, {}).update(so.results)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from rovlab.model.vehicle import NU_NAMES
-from rovlab.studies.paper001 import Stage, StageOutput, StudyContext, _row, _save
+from rovlab.studies.stage import Stage, StageOutput, StudyContext, comparison_row, stage_figure
 
 __all__ = ["STAGES", "OMEGA0", "scaled_thrust_plants"]
 
@@ -84,9 +84,9 @@ def coupling(ctx: StudyContext) -> StageOutput:
                    "perron_frobenius": "Mees' row scaling on the Edmunds-paired plant minimises the row "
                                        "measure; it leaves the columns unbalanced (hence the large column "
                                        "norm); the paper does not say which PF variant it used"}[name]
-            out.comparisons.append(_row(f"{name} {k.replace('_2norm', '')} dominance 2-norm", pd[k],
+            out.comparisons.append(comparison_row(f"{name} {k.replace('_2norm', '')} dominance 2-norm", pd[k],
                                         dom[name][k], why))
-    out.comparisons.append(_row(
+    out.comparisons.append(comparison_row(
         "Edmunds output order", " ".join(PAPER_EDMUNDS_ORDER), " ".join(outs),
         "same blocks {u, w, q} | {v, r, p} as the paper's (surge, pitch, heave | yaw, sway, roll); "
         "the order inside a block is by index" if sorted(map(sorted, d["edmunds"]["block_labels"])) ==
@@ -206,7 +206,7 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
                      f"{VELOCITY_SETPOINT[0]:g} m/s: {what}",
                      fontsize=10)
         fig.tight_layout()
-        _save(ctx, fig, stem, cap + " of the decentralized MPC with Edmunds, one-norm, Perron-Frobenius "
+        stage_figure(ctx, fig, stem, cap + " of the decentralized MPC with Edmunds, one-norm, Perron-Frobenius "
               "and no magnitude scaling", out)
     tot = {k: sum(x["two_norm"].values()) for k, x in runs.items()}
     low = min(tot.values())
@@ -215,9 +215,9 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
                                    "two_norm_total": tot[k], "max_rate": x["max_abs_thrust_rate_command"],
                                    "max_thrust": x["max_abs_thrust_command"]} for k, x in runs.items()]}
     for k in runs:
-        out.comparisons.append(_row(f"two-norm of the velocity error, {k}", None, tot[k],
+        out.comparisons.append(comparison_row(f"two-norm of the velocity error, {k}", None, tot[k],
                                     "sum over u..r; the paper's values are not printed (figures only)"))
-    out.comparisons.append(_row("best scaling under MPC", "Edmunds (text)", best,
+    out.comparisons.append(comparison_row("best scaling under MPC", "Edmunds (text)", best,
                                 "same MPC tuning (p = 2, N = 4, Tp = 3 s, R = 1) on every scaled plant: "
                                 "the scaling sets the relative weight of the loops"))
     for k, x in runs.items():
@@ -229,7 +229,7 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
         scalar = all(np.allclose(post_d[list(b)], post_d[b[0]], rtol=1e-4)
                      and np.allclose(post_d[list(b)] * pre_d[list(b)], 1.0, rtol=1e-4) for b in sck.blocks)
         if scalar:
-            out.comparisons.append(_row(
+            out.comparisons.append(comparison_row(
                 f"{k}: per-block scaling", None, "c I on the outputs, I / c on the inputs",
                 "a scalar per block with post x pre = 1 leaves each block's MPC problem (Q on the "
                 "outputs, R on the input rates) unchanged: this MPC equals the unscaled one"))
@@ -278,7 +278,7 @@ def table1(ctx: StudyContext) -> StageOutput:
     out = StageOutput({"table1": table, "table1_run": {
         "scenario": "current", "setpoint": list(sc.eta_ref), "current": [spd, float(np.degrees(a)), float(np.degrees(b))],
         "duration": sc.duration, "extra": extra}})
-    _save(ctx, fig, "fig18_controllers_under_current", "Fig. 18: MPC (Edmunds) against PID, fuzzy, SMC "
+    stage_figure(ctx, fig, "fig18_controllers_under_current", "Fig. 18: MPC (Edmunds) against PID, fuzzy, SMC "
           "and P-PI under current", out)
     out.tables = {"table1": [{"controller": k, **{f"two_norm_{n}": t["two_norm"][n] for n in NU_NAMES},
                               **{f"inf_norm_{n}": t["inf_norm"][n] for n in NU_NAMES},
@@ -289,15 +289,15 @@ def table1(ctx: StudyContext) -> StageOutput:
     reached = [k for k in tot if reach[k] < 0.05]
     best_reached = min(reached, key=tot.get) if reached else None
     out.comparisons += [
-        _row("best two-norm of the velocity response", "MPC (Edmunds)", min(tot, key=tot.get),
+        comparison_row("best two-norm of the velocity response", "MPC (Edmunds)", min(tot, key=tot.get),
              "sum over u..r; " + ", ".join(f"{k} {x:.3g}" for k, x in tot.items())),
-        _row("best two-norm among controllers that reach the set point (< 5 % error)", "MPC (Edmunds)",
+        comparison_row("best two-norm among controllers that reach the set point (< 5 % error)", "MPC (Edmunds)",
              best_reached, "a small velocity norm can also mean a controller that stops short: "
              + ", ".join(f"{k} {100 * x:.1f} %" for k, x in reach.items())),
-        _row("fuzzy steady-state error", "~50 %", 100 * reach["Fuzzy"],
+        comparison_row("fuzzy steady-state error", "~50 %", 100 * reach["Fuzzy"],
              "final position error over the step size; the fuzzy PD has no integral action, so the "
              "current's drag is held by an error", "%"),
-        _row("fuzzy heave velocity excursion", "~1", extra["Fuzzy"]["max_abs_heave_velocity"],
+        comparison_row("fuzzy heave velocity excursion", "~1", extra["Fuzzy"]["max_abs_heave_velocity"],
              f"max |w|; with the {spd:g} m/s current the heave drag is small (a faster current "
              "exceeds the thrusters, see the notes)", "m/s"),
     ]
@@ -328,17 +328,17 @@ def robust(ctx: StudyContext) -> StageOutput:
         out.figures.append((stem, cap))
     lim = d["robust_limit_speed"]
     out.comparisons += [
-        _row("current speed up to which the loop stays robustly stable", "~3", lim,
+        comparison_row("current speed up to which the loop stays robustly stable", "~3", lim,
              d["robust_limit_explanation"] or "", "m/s"),
-        _row("nominal stability at hover", "stable (all poles in the LHP, Fig. 13)", d["nominal_stable"],
+        comparison_row("nominal stability at hover", "stable (all poles in the LHP, Fig. 13)", d["nominal_stable"],
              "closed-loop poles of the vehicle's hover plant with the unconstrained MPC (LTI form)"),
-        _row("robust stability peak ||W_I T_I||", "< 1", d["rs_peak"],
+        comparison_row("robust stability peak ||W_I T_I||", "< 1", d["rs_peak"],
              "multiplicative input uncertainty 20 % -> 200 % (weights not printed)"),
-        _row("robust performance mu peak", "< 1", d["mu_peak"],
+        comparison_row("robust performance mu peak", "< 1", d["mu_peak"],
              "structured singular value upper bound (SLICOT AB13MD) over the frequency grid"),
     ]
     finite = [c["speed"] for c in d["current_sweep"] if c["stable"]]
-    out.comparisons.append(_row(
+    out.comparisons.append(comparison_row(
         "Fig. 14: speeds with a finite H-infinity norm", "1-10 m/s (norm rising after 3)", str(finite),
         "above the robust limit the loop is unstable, so its H-infinity norm is infinite (null in "
         "results.json; the peak gain is kept as linf_norm)"))
@@ -433,7 +433,7 @@ def gain_sweeps(ctx: StudyContext) -> StageOutput:
         ax.legend(fontsize=7)
     fig.suptitle("Figs 19-22: one-at-a-time sweeps under current (rovlab.sweep on dask)", fontsize=10)
     fig.tight_layout()
-    _save(ctx, fig, "fig19_22_gain_sweeps", "Figs 19-22: two-norm of the velocity response against each "
+    stage_figure(ctx, fig, "fig19_22_gain_sweeps", "Figs 19-22: two-norm of the velocity response against each "
           "parameter, one at a time, for the MPC, PID, SMC and P-PI", out)
     out.results = {"gain_sweeps": results}
     out.tables = {"gain_sweeps": [{"controller": lab, "parameter": k, **p} for lab, per in results.items()
@@ -446,7 +446,7 @@ def gain_sweeps(ctx: StudyContext) -> StageOutput:
                 use = settled if len(settled) >= 2 else ok
                 lo, hi = min(p["two_norm"] for p in use), max(p["two_norm"] for p in use)
                 unsettled = [p["value"] for p in pts if not p["stable"]]
-                out.comparisons.append(_row(
+                out.comparisons.append(comparison_row(
                     f"{lab} {k}: two-norm range over the sweep", None, f"{lo:.3g} .. {hi:.3g}",
                     f"the paper shows the curves only; {100 * (hi / lo - 1):.0f} % variation over "
                     f"{pts[0]['value']:g} .. {pts[-1]['value']:g}"
@@ -458,7 +458,7 @@ def gain_sweeps(ctx: StudyContext) -> StageOutput:
               if sum(1 for p in pts if p["two_norm"] is not None and p["stable"]) >= 2}
     if spread:
         worst = max(spread, key=spread.get)
-        out.comparisons.insert(0, _row(
+        out.comparisons.insert(0, comparison_row(
             "MPC sensitivity to its parameters", "quite sensitive (p and N)",
             f"largest max/min ratio {spread[worst]:.3g} ({worst})",
             "with the thrust-rate bound active the velocity step is shaped by the constraints (200 N/s, "

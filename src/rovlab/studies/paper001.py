@@ -13,13 +13,10 @@ explanation of every difference is built from what rovlab computed, not written 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Callable
-
 import numpy as np
 
 from rovlab.model.vehicle import ETA_NAMES, NU_NAMES
+from rovlab.studies.stage import Stage, StageOutput, StudyContext, comparison_row, stage_figure
 
 #: paper 001 Table 2 (standard deviation of position; signs of the print are extraction artefacts)
 PAPER_TABLE2 = {
@@ -40,42 +37,6 @@ TABLE2_UNCERTAINTY = {"added_mass": 1.2, "damping": 0.8}
 TABLE2_NOISE = (0.002,) * 6 + (0.005,) * 3 + (0.002,) * 3
 
 
-@dataclass
-class StudyContext:
-    """What every stage gets: the vehicle, where figures go, quick mode and the seed."""
-
-    vehicle: object
-    figures: Path
-    quick: bool = False
-    seed: int = 0
-
-
-@dataclass
-class StageOutput:
-    results: dict
-    tables: dict = field(default_factory=dict)        # name -> list of row dicts
-    figures: list = field(default_factory=list)       # (stem, caption)
-    comparisons: list = field(default_factory=list)   # rows: quantity, paper, rovlab, difference, explanation
-    text: str = ""
-
-
-def _save(ctx, fig, stem, caption, out: StageOutput):
-    from rovlab.report.plots import save_figure
-
-    save_figure(fig, ctx.figures, stem)
-    out.figures.append((stem, caption))
-
-
-def _pct(a, b):
-    return None if b in (0, None) or a is None else 100.0 * (a - b) / b
-
-
-def _row(quantity, paper, rovlab, explanation, unit=""):
-    diff = _pct(rovlab, paper) if isinstance(paper, (int, float)) and isinstance(rovlab, (int, float)) else None
-    return {"quantity": quantity, "unit": unit, "paper": paper, "rovlab": rovlab,
-            "difference_percent": diff, "explanation": explanation}
-
-
 # ------------------------------------------------------------------------------ modelling
 def added_mass(ctx: StudyContext) -> StageOutput:
     """Strip-theory added mass (paper 001 sec 3.2 a, eq 18; Table 1 components)."""
@@ -90,7 +51,7 @@ def added_mass(ctx: StudyContext) -> StageOutput:
         am = {n: {"paper": PAPER_ADDED_MASS[n], "rovlab": float(diag[i])} for i, n in enumerate(names)}
         return StageOutput({"added_mass": am, "source": "vehicle file (no strip-theory components)"},
                            tables={"added_mass": [{"coefficient": n, **am[n]} for n in names]},
-                           comparisons=[_row(n, am[n]["paper"], am[n]["rovlab"],
+                           comparisons=[comparison_row(n, am[n]["paper"], am[n]["rovlab"],
                                              "the vehicle file gives M_A directly") for n in names])
     res = strip_theory_added_mass(comps, rho=spec.environment.water_density,
                                   about=spec.added_mass.strip_theory_about)
@@ -101,7 +62,7 @@ def added_mass(ctx: StudyContext) -> StageOutput:
                       tables={"added_mass": [{k: r[k] for k in ("coefficient", "paper", "rovlab",
                                                                "difference_percent", "reason")}
                                              for r in rows]})
-    out.comparisons = [_row(r["coefficient"], r["paper"], r["rovlab"], r["reason"]) for r in rows]
+    out.comparisons = [comparison_row(r["coefficient"], r["paper"], r["rovlab"], r["reason"]) for r in rows]
     out.text = ("Strip theory (eq 18) over the vehicle file's cylinders, 2-D coefficient 1, "
                 f"about each {res.about.replace('_', ' ')}.  The simulation uses the vehicle file's "
                 "added-mass model (for the RRC ROV II: the paper's printed diagonal).")
@@ -121,7 +82,7 @@ def drag(ctx: StudyContext) -> StageOutput:
     out = StageOutput({"drag": {r["coefficient"]: {"paper": r["paper"], "rovlab": r["linear_used"]}
                                 for r in rows}}, tables={"drag": rows})
     same = np.allclose(used, PAPER_DRAG_COEFFICIENTS)
-    out.comparisons = [_row(r["coefficient"], r["paper"], r["linear_used"],
+    out.comparisons = [comparison_row(r["coefficient"], r["paper"], r["linear_used"],
                             "printed value used as the linear term, as the paper's eq 50 does"
                             if same else "the vehicle file's damping") for r in rows]
     out.text = ("The print gives N s^2/m^2 (quadratic units) but the model of eq 50 uses them as "
@@ -137,7 +98,7 @@ def thrusters(ctx: StudyContext) -> StageOutput:
 
     resp = thruster_step_responses(ctx.vehicle, n=201 if ctx.quick else 401)
     out = StageOutput({"thrusters": resp.to_dict()})
-    _save(ctx, plot_thruster_responses(resp), "fig09_thruster_responses",
+    stage_figure(ctx, plot_thruster_responses(resp), "fig09_thruster_responses",
           "Fig. 9: thrust after a voltage step, first-order design model (eq 39) and propeller + "
           "DC-motor model (eq 29-38)", out)
     tm = ctx.vehicle.spec.thruster_model
@@ -150,13 +111,13 @@ def thrusters(ctx: StudyContext) -> StageOutput:
             g = float(voltage_gain(tm.voltage_gain.voltage, tm.voltage_gain.gain, V))
             paper = 0.97 * g * fmax * V / tm.operating_voltage
             fo = resp.steady["first_order"][k]
-            out.comparisons.append(_row(
+            out.comparisons.append(comparison_row(
                 f"steady thrust at {V:g} V, first order", paper, fo,
                 f"paper column: eq 39 evaluated (0.97 x g_T = {g:g} x 70 N x {V:g}/40; Fig. 9's "
                 "curves themselves are lost); the first-order model is eq 39", "N"))
             if resp.dc_motor is not None:
                 dc = resp.steady["dc_motor"][k]
-                out.comparisons.append(_row(
+                out.comparisons.append(comparison_row(
                     f"steady thrust at {V:g} V, DC motor", paper, dc,
                     "motor constants are not printed: J_m, K_m, R_m, K_v chosen to match eq 39 at 40 V "
                     "and tau = 0.2 s; away from 40 V the motor model follows its own curve", "N"))
@@ -179,18 +140,18 @@ def tether(ctx: StudyContext) -> StageOutput:
         {"drift_m": float(x), "fx_drift_x": float(fx[0]), "fy_drift_x": float(fx[1]), "fz_drift_x": float(fx[2]),
          "fx_drift_y": float(fy[0]), "fy_drift_y": float(fy[1]), "fz_drift_y": float(fy[2])}
         for x, fx, fy in zip(td.drifts, td.forces_x, td.forces_y)]})
-    _save(ctx, plot_tether_drift(td), "tether_force_vs_drift",
+    stage_figure(ctx, plot_tether_drift(td), "tether_force_vs_drift",
           "Tether force on the ROV against boat drift: catenary solver and the cubic fit (eq 41-42)", out)
     t = ctx.vehicle.spec.tether
     wl = float(t.weight_per_length * t.length) if hasattr(t, "weight_per_length") else None
-    out.comparisons.append(_row(
+    out.comparisons.append(comparison_row(
         "f_z at 20 m drift", ">300", d["fz_at_20m_drift"],
-        f"the two end forces of a hanging cable carry its whole weight"
+        "the two end forces of a hanging cable carry its whole weight"
         + (f" ({wl:.0f} N)" if wl else "")
         + f"; with the ROV at {td.rov_depth:g} m the ROV's end takes about a third of it, nearly "
           "independent of the drift.  'Over 300 N' needs the ROV deeper than the cable's sag "
           "(depth not printed; 100 m assumed)", "N"))
-    out.comparisons.append(_row("cubic fit, largest error", None, d["max_fit_error"],
+    out.comparisons.append(comparison_row("cubic fit, largest error", None, d["max_fit_error"],
                                 "eq 41-42 fitted to the solver over 0-20 m drift", "N"))
     return out
 
@@ -202,11 +163,11 @@ def linear_validation(ctx: StudyContext) -> StageOutput:
 
     val = linear_vs_nonlinear(ctx.vehicle, duration=10.0 if ctx.quick else 40.0)
     out = StageOutput({"linear_validation": val.to_dict()})
-    _save(ctx, plot_linear_vs_nonlinear(val), "fig11_linear_vs_nonlinear",
+    stage_figure(ctx, plot_linear_vs_nonlinear(val), "fig11_linear_vs_nonlinear",
           "Fig. 11: body velocities of the nonlinear model and of the linear model about "
           "nu0 = 0.1, T1 = T2 at 40 V", out)
     for n in NU_NAMES:
-        out.comparisons.append(_row(f"max |nonlinear - linear| {n}", None, val.max_error[n],
+        out.comparisons.append(comparison_row(f"max |nonlinear - linear| {n}", None, val.max_error[n],
                                     "the paper shows the gap only graphically; the linear model "
                                     "drifts in the angular rates as the attitude leaves eta0"))
     return out
@@ -247,17 +208,17 @@ def coupling(ctx: StudyContext) -> StageOutput:
         sorted(sorted({"q": "r", "r": "q"}.get(x, x) for x in b) for b in blocks) == \
         sorted(map(sorted, PAPER_EDMUNDS["blocks"]))
     out.comparisons += [
-        _row("Edmunds output order", " ".join(PAPER_EDMUNDS["output_order"]), " ".join(outs),
+        comparison_row("Edmunds output order", " ".join(PAPER_EDMUNDS["output_order"]), " ".join(outs),
              "same blocks as the paper" if same_blocks else
              ("the paper's blocks with q and r exchanged: its q-N / r-M pairings are physically odd "
               "(likely a labelling slip); rovlab pairs q with M and r with N" if swapped else
               "different blocks: see the coupling figures")),
-        _row("Edmunds input order", " ".join(PAPER_EDMUNDS["input_order"]), " ".join(ins),
+        comparison_row("Edmunds input order", " ".join(PAPER_EDMUNDS["input_order"]), " ".join(ins),
              "inputs follow the pairing of the outputs; v/p against tau_c2/tau_c4 is a tie on this "
              "rank-4 plant"),
-        _row("block off-diagonal gain before", "~1e-3", before,
+        comparison_row("block off-diagonal gain before", "~1e-3", before,
              "largest over the grid; the paper's axis reads about 1e-3"),
-        _row("block off-diagonal gain after", "~1e-16", after,
+        comparison_row("block off-diagonal gain after", "~1e-16", after,
              "the residual comes from the small products of inertia I_xy, I_yz; with the paper's "
              "diagonal-inertia approximation it is round-off"),
     ]
@@ -294,7 +255,7 @@ def hinf_design(ctx: StudyContext) -> StageOutput:
     fig.suptitle(f"H-infinity inner loop on the Edmunds-scaled thrust plant: gamma = {d.gamma_:.3g}", fontsize=10)
     fig.tight_layout()
     out = StageOutput({})
-    _save(ctx, fig, "hinf_sensitivities", "Paper 001 Fig. 16 style: S, KS and the robust-stability "
+    stage_figure(ctx, fig, "hinf_sensitivities", "Paper 001 Fig. 16 style: S, KS and the robust-stability "
           "function W_delta K S with the weight bounds", out)
     hsv = hankel_singular_values(d.K_)
     fig, ax = plt.subplots(figsize=(6, 3.5))
@@ -306,7 +267,7 @@ def hinf_design(ctx: StudyContext) -> StageOutput:
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    _save(ctx, fig, "hinf_hankel_singular_values", "Hankel singular values of the full-order "
+    stage_figure(ctx, fig, "hinf_hankel_singular_values", "Hankel singular values of the full-order "
           "H-infinity controller and the reduced order", out)
     orders = [o for o in (HINF_ORDER, 16, 12) if o < d.order_]
     cmp_ = compare_reductions(d.K_, d.G_, orders, P=d.P_)
@@ -323,20 +284,20 @@ def hinf_design(ctx: StudyContext) -> StageOutput:
     modal = {r["order"]: r for r in rows if r["method"] == "modal"}
     bal = {r["order"]: r for r in rows if r["method"] == "balanced"}
     out.comparisons = [
-        _row("controller order (full)", 54, int(d.order_),
+        comparison_row("controller order (full)", 54, int(d.order_),
              "rovlab designs on the square actuated channel (4 thrust demands -> u, v, w, r, thruster "
              "lags as states; positions removed as unobservable) instead of the 6 x 6 tau_c plant, "
              "so the weights and the plant have fewer states"),
-        _row("controller order (reduced)", HINF_ORDER, int(d.reduced_K_.nstates),
+        comparison_row("controller order (reduced)", HINF_ORDER, int(d.reduced_K_.nstates),
              "balanced truncation; the reduced loop is checked stable"),
-        _row("closed-loop H-infinity norm", "< 1 (gamma not printed)", float(d.closed_loop_hinf_norm_),
+        comparison_row("closed-loop H-infinity norm", "< 1 (gamma not printed)", float(d.closed_loop_hinf_norm_),
              "||F_l(P, K)||_inf recomputed with AB13DD, <= gamma"),
-        _row("robust stability ||W_delta K S||_inf", "< 1 (below 0 dB)", float(d.robust_stability_margin_),
+        comparison_row("robust stability ||W_delta K S||_inf", "< 1 (below 0 dB)", float(d.robust_stability_margin_),
              "additive uncertainty weight: gain 0.1, low pass at 10 rad/s (not printed)"),
     ]
     for o in orders:
         if o in modal and o in bal:
-            out.comparisons.append(_row(
+            out.comparisons.append(comparison_row(
                 f"order {o}: ||K - K_r||_inf balanced vs modal", None,
                 f"{bal[o]['k_error_inf']:.3g} vs {modal[o]['k_error_inf']:.3g}",
                 "the paper chose modal truncation; rovlab measures both (balanced truncation has the "
@@ -377,10 +338,10 @@ def table2(ctx: StudyContext) -> StageOutput:
                                             "max_abs_thrust", "constraint_violations")}
         results[label] = r
     r = results["PD-Hinf"]
-    _save(ctx, plot_states(r, "eta", title="Fig. 17 (top): PD-H-infinity, position and attitude"),
+    stage_figure(ctx, plot_states(r, "eta", title="Fig. 17 (top): PD-H-infinity, position and attitude"),
           "fig17_pd_hinf_pose", "Fig. 17 (top): positions under " + ("tether drift and " if has_tether else "")
           + "model error, PD-H-infinity", out)
-    _save(ctx, plot_states(r, "nu", title="Fig. 17 (bottom): PD-H-infinity, body velocities"),
+    stage_figure(ctx, plot_states(r, "nu", title="Fig. 17 (bottom): PD-H-infinity, body velocities"),
           "fig17_pd_hinf_velocity", "Fig. 17 (bottom): body velocities, PD-H-infinity", out)
     fig, axes = plt.subplots(2, 3, figsize=(12, 6), sharex=True)
     for i, ax in enumerate(axes.ravel()):
@@ -393,14 +354,13 @@ def table2(ctx: StudyContext) -> StageOutput:
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("Table 2 run: pose of the three controllers", fontsize=10)
     fig.tight_layout()
-    _save(ctx, fig, "table2_pose_comparison", "The Table 2 run: pose under each controller", out)
+    stage_figure(ctx, fig, "table2_pose_comparison", "The Table 2 run: pose under each controller", out)
     out.results = {"table2": table, "table2_run": {
         "setpoint": list(TABLE2_SETPOINT), "start": "at the set point", "duration": duration,
         "boat_drift": list(TABLE2_DRIFT), "drift_time": 20.0, "tether": has_tether,
         "uncertainty": dict(TABLE2_UNCERTAINTY), "noise_std": list(TABLE2_NOISE), "metrics": metrics}}
     out.tables = {"table2": [{"controller": k, **{n: table[k][n] for n in ETA_NAMES},
                               **{f"paper_{n}": PAPER_TABLE2[k][n] for n in ETA_NAMES}} for k in table]}
-    best = min(table, key=lambda k: np.linalg.norm([table[k][n] for n in ("x", "y", "z")]))
     lift = vertical_thrust_capacity(v)
     pull = plant.tether_fit.force(*TABLE2_DRIFT) if has_tether else np.zeros(3)
     fh, fz = float(np.hypot(pull[0], pull[1])), float(pull[2])
@@ -429,7 +389,7 @@ def table2(ctx: StudyContext) -> StageOutput:
            "psi": "the yaw loop rejects the moments; spread from noise and coupling"}
     for k in table:
         for n in ETA_NAMES:
-            out.comparisons.append(_row(f"std {n}, {k}", PAPER_TABLE2[k][n], table[k][n], why[n],
+            out.comparisons.append(comparison_row(f"std {n}, {k}", PAPER_TABLE2[k][n], table[k][n], why[n],
                                         "m" if n in "xyz" else "rad"))
     order_paper = sorted(PAPER_TABLE2, key=lambda k: np.linalg.norm([PAPER_TABLE2[k][n] for n in "xyz"]))
     order_ours = sorted(table, key=lambda k: np.linalg.norm([table[k][n] for n in "xyz"]))
@@ -465,13 +425,6 @@ def roll_pitch_damping_ratios(vehicle) -> tuple:
         return float("nan"), float("nan")
     M = vehicle.M
     return (float(p.Dl[3] / (2 * np.sqrt(M[3, 3] * k))), float(p.Dl[4] / (2 * np.sqrt(M[4, 4] * k))))
-
-
-@dataclass(frozen=True)
-class Stage:
-    key: str
-    title: str
-    run: Callable[[StudyContext], StageOutput]
 
 
 STAGES = (
