@@ -79,6 +79,8 @@ class Vehicle:
     channels: Channels
     allocator: ThrustAllocator
     tether_fit: object | None = None
+    #: SHA-256 of the file this vehicle is a reading of (`with_fields`), "" for a file as loaded
+    reading_of: str = ""
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -171,9 +173,25 @@ class Vehicle:
             g = voltage_gain(tm.voltage_gain.voltage, tm.voltage_gain.gain, tm.operating_voltage)
         return tm.gain * g
 
+    def with_fields(self, changes: dict) -> "Vehicle":
+        """The same vehicle file with some fields changed (`rovlab.vehicles.spec.with_fields`):
+        another reading of a value the file reconstructs or assumes.
+
+        The result remembers the file it derives from in ``reading_of`` (the studies treat a
+        reading of the papers' vehicle as the papers' vehicle); a tether fit is not carried over
+        (the tether may have changed: build it again with `rovlab.sim.tether.with_tether`).
+        """
+        from rovlab.vehicles.spec import with_fields
+
+        spec, sha = with_fields(self.spec, changes, self.source)
+        v = Vehicle.from_spec(spec, sha, f"{self.source} with {', '.join(f'{k} = {val!r}' for k, val in changes.items())}",
+                              self.thruster_model)
+        return dataclasses.replace(v, reading_of=self.reading_of or self.sha256)
+
     def with_thruster_model(self, model: str) -> "Vehicle":
         """The same vehicle with another thrust-dynamics model."""
-        v = Vehicle.from_spec(self.spec, self.sha256, self.source, model)
+        v = dataclasses.replace(Vehicle.from_spec(self.spec, self.sha256, self.source, model),
+                                reading_of=self.reading_of)
         return v.with_tether_fit(self.tether_fit) if self.tether_fit is not None else v
 
     def with_tether_fit(self, fit) -> "Vehicle":

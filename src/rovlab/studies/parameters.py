@@ -75,8 +75,10 @@ def _paper_vehicle_sha() -> str:
 
 
 def is_paper_vehicle(vehicle) -> bool:
-    """True for the RRC ROV II as shipped (the file the papers' numbers belong to)."""
-    return bool(getattr(vehicle, "sha256", "")) and vehicle.sha256 == _paper_vehicle_sha()
+    """True for the RRC ROV II as shipped (the file the papers' numbers belong to), or another
+    reading of its reconstructed values (`rovlab.model.vehicle.Vehicle.with_fields`)."""
+    sha = _paper_vehicle_sha()
+    return sha in (getattr(vehicle, "sha256", "") or None, getattr(vehicle, "reading_of", "") or None)
 
 
 def study_parameters(vehicle, name: str, omega0: float | None = None, **extra) -> dict:

@@ -364,6 +364,67 @@ def parse_vehicle(text: str, path: str = "<string>") -> tuple[VehicleSpec, str]:
     return spec, hashlib.sha256(text.encode()).hexdigest()
 
 
+def with_fields(spec: VehicleSpec, changes: dict, source: str = "<spec>") -> tuple[VehicleSpec, str]:
+    """``spec`` with some of its fields changed, validated again as a vehicle file would be.
+
+    Parameters
+    ----------
+    spec : the vehicle file's spec
+    changes : dotted field path -> new value, in the vehicle file's own spelling: a key per table
+        and a whole-number index per list entry (``"tether.rov_depth"``,
+        ``"thrusters.2.position.2"``, ``"damping.linear"``); a thruster may also be named by its
+        ``name`` (``"thrusters.T3.position.2"``)
+    source : the file the spec came from, for error messages
+
+    Returns
+    -------
+    (VehicleSpec, sha256) : the changed spec and the SHA-256 of its canonical JSON (so two equal
+        readings have one identity, and none is mistaken for the shipped file's)
+
+    Raises
+    ------
+    VehicleFileError : a path naming no field, or a value the vehicle file's rules refuse
+    """
+    import json
+
+    data = spec.model_dump(mode="python")
+    for dotted, value in changes.items():
+        parts = str(dotted).split(".")
+        cur = data
+        for k, part in enumerate(parts):
+            last = k == len(parts) - 1
+            if isinstance(cur, list):
+                if not part.isdigit():
+                    named = [i for i, e in enumerate(cur) if isinstance(e, dict) and e.get("name") == part]
+                    if not named:
+                        raise VehicleFileError(source, [(dotted, f"'{part}' is neither an index nor an entry's name")])
+                    idx = named[0]
+                else:
+                    idx = int(part)
+                if idx >= len(cur):
+                    raise VehicleFileError(source, [(dotted, f"index {idx} beyond the {len(cur)} entries")])
+                if last:
+                    cur[idx] = value
+                else:
+                    cur = cur[idx]
+            elif isinstance(cur, dict):
+                if part not in cur:
+                    raise VehicleFileError(source, [(dotted, "names no field of the vehicle file")])
+                if last:
+                    cur[part] = value
+                else:
+                    cur = cur[part]
+            else:
+                raise VehicleFileError(source, [(dotted, f"'{'.'.join(parts[:k])}' is a value, not a table")])
+    try:
+        new = VehicleSpec.model_validate(data)
+    except ValidationError as exc:
+        raise VehicleFileError(source, [(_loc(e["loc"]), e["msg"].removeprefix("Value error, "))
+                                        for e in exc.errors()]) from None
+    sha = hashlib.sha256(json.dumps(new.model_dump(mode="json"), sort_keys=True).encode()).hexdigest()
+    return new, sha
+
+
 DEFAULT_VEHICLE = "rrc_rov2"
 
 
