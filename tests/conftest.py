@@ -31,3 +31,14 @@ def rov_variant():
     text = text.replace("attachment = [0.0, 0.0, 0.0]", "attachment = [-0.3, 0.05, -0.2]")
     spec, sha = parse_vehicle(text, "variant")
     return Vehicle.from_spec(spec, sha, "variant")
+
+
+@pytest.fixture(scope="session")
+def quick_report_folder(tmp_path_factory):
+    """One ``rovlab reproduce --quick --seed 3`` report per session (the command, exit 0),
+    shared by tests/papers and tests/studies: every reader only reads it."""
+    from rovlab.cli import main
+
+    out = tmp_path_factory.mktemp("rep") / "quick"
+    assert main(["reproduce", "--quick", "--seed", "3", "--out", str(out)]) == 0
+    return out

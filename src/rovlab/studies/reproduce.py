@@ -1,20 +1,29 @@
 """`rovlab reproduce`: run the papers' studies and write the report folder.
 
 DIR/index.html         the report (opens from disk, no server; figures as files beside it)
-DIR/REPRODUCTION.md    every number of the paper beside rovlab's, the difference and why
-DIR/results.json       the numbers (same seed -> byte-identical file)
+DIR/REPRODUCTION.md    every number of the paper beside rovlab's, where the paper prints it, the
+                       difference and why
+DIR/results.json       the numbers (same seed -> byte-identical file); "verdicts": the headline
+                       claims, one dict each
 DIR/timings.json       stage -> seconds (kept apart so results.json stays reproducible)
 DIR/figures/*.png|pdf  DIR/tables/*.csv
 
 The folder is built under a temporary name and moved into place only when every stage has
 finished (`rovlab._io.atomic_directory`), so an interrupted run leaves nothing that looks
 complete.
+
+Both documents open with the verdict table (one row per headline claim a stage judged,
+`rovlab.studies.stage.verdict_row`, grouped by paper, each linked to its stage's section) and a
+table of contents; then one section per paper and per stage.  A section's id is derived from
+the paper and the stage key (``paper001-table2``), so links into a report stay valid from one run
+(and one version of the stage titles) to the next.
 """
 
 from __future__ import annotations
 
 import csv
 import html
+import re
 import time
 from pathlib import Path
 from typing import Callable
@@ -28,6 +37,53 @@ PAPERS = {
                 "low-speed maneuvering ROV (RRC ROV II)",
     "paper000": "Chin et al.: Decentralized model predictive control of the RRC ROV with design scaling",
 }
+
+
+#: ids the report gives its own sections; a stage's id is never one of them
+_RESERVED_IDS = ("verdicts", "contents", *PAPERS)
+
+
+def _paper_heading(paper: str) -> str:
+    return f"Paper {paper.removeprefix('paper')}"
+
+
+def _section_ids(plan) -> list:
+    """The HTML id / Markdown anchor of each (paper, stage) of ``plan``: ``paper001-table2``.
+
+    Derived from the paper and the stage key only, not from the title, so an edited title keeps
+    its links; lower case, runs of anything but letters and digits become one hyphen.  Both
+    documents set the id explicitly (``<a id=...>`` before a Markdown heading) rather than rely
+    on a renderer's heading slugs, which differ between renderers.  A clash (two stages of a
+    paper with one key) gets -2, -3, ... in plan order, so ids stay unique and still the same
+    from run to run.
+    """
+    ids: list = []
+    for paper, st in plan:
+        base = re.sub(r"[^a-z0-9]+", "-", f"{paper}-{st.key}".lower()).strip("-")
+        sid, n = base, 2
+        while sid in ids or sid in _RESERVED_IDS:
+            sid, n = f"{base}-{n}", n + 1
+        ids.append(sid)
+    return ids
+
+
+def _verdict_counts(verdicts) -> str:
+    """The count line: 'N headline claims: N reproduced, N partly, N not reproduced, N refuted.'
+
+    Every verdict is named, zeros too, so that a reader sees that none was refuted.
+    """
+    from rovlab.studies.stage import VERDICTS
+
+    n = len(verdicts)
+    counts = ", ".join(f"{sum(v['verdict'] == k for v in verdicts)} {k}" for k in VERDICTS)
+    return f"{n} headline claim{'s' if n != 1 else ''}: {counts}."
+
+
+def _no_verdicts(results) -> str:
+    if not results.get("paper_vehicle"):
+        return ("No verdicts: this vehicle is not the RRC ROV II the papers describe, so their claims are "
+                "not judged on it.")
+    return "No verdicts: no stage of this run judged a headline claim of the papers."
 
 
 def _fmt(v) -> str:
@@ -100,7 +156,7 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
     from rovlab.model.vehicle import Vehicle
     from rovlab.studies import paper000, paper001
     from rovlab.studies.parameters import is_paper_vehicle
-    from rovlab.studies.stage import StageOutput, StudyContext
+    from rovlab.studies.stage import StageOutput, StudyContext, verdict_row
 
     if only not in (None, "paper000", "paper001"):
         raise InputError(f"only = {only!r}; choose paper000 or paper001")
@@ -118,30 +174,41 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
     timings: dict = {}
     errors: dict = {}
     sections = []
+    verdicts: list = []
+    section_ids = _section_ids(plan)
     with atomic_directory(out) as tmp:
         figs = tmp / "figures"
         tables = tmp / "tables"
         figs.mkdir()
         tables.mkdir()
         ctx = StudyContext(vehicle=vehicle, figures=figs, quick=quick, seed=seed, paper_vehicle=paper_vehicle)
-        for i, (paper, st) in enumerate(plan):
+        for i, ((paper, st), sid) in enumerate(zip(plan, section_ids)):
             if progress:
                 progress(i, total, f"{paper}: {st.title}")
             t0 = time.perf_counter()
             try:
                 so = st.run(ctx)
+                # checked again here: a hand-made dict with a verdict outside the four (or no
+                # source) fails its stage visibly rather than printing as if it were one
+                found = [{"paper": paper, "stage": st.key,
+                          **verdict_row(v["claim"], v["paper_value"], v["rovlab_value"], v["verdict"],
+                                        v["reason"], v["source"]),
+                          "section": sid} for v in so.verdicts]
             except Exception as exc:  # noqa: BLE001 - Ctrl-C / SIGTERM (BaseException) still abort
                 # one stage that cannot be done for this vehicle (a design condition fails, a
                 # library refuses its numbers) is reported, and the others still run
                 msg = str(exc) if isinstance(exc, RovlabError) else f"{type(exc).__name__}: {exc}"
                 so = StageOutput({}, text=f"**Stage failed**: {msg}")
                 errors[f"{paper}.{st.key}"] = msg
+                found = []
+            verdicts += found
             timings[f"{paper}.{st.key}"] = time.perf_counter() - t0
             results.setdefault(paper, {}).update(so.results)
             for name, rows in so.tables.items():
                 if rows:
                     _write_csv(tables / f"{name}.csv", rows)
-            sections.append((paper, st, so))
+            sections.append((paper, st, so, sid))
+        results["verdicts"] = verdicts
         if errors:
             results["errors"] = errors
         if progress:
@@ -168,35 +235,86 @@ def _markdown(results, sections, quick) -> str:
           "controller structures with gains from rovlab's design rules."), ""]
     if results.get("errors"):
         L += ["**Stages that failed:** " + "; ".join(f"{k}: {v}" for k, v in results["errors"].items()), ""]
+    L += _markdown_verdicts(results) + _markdown_contents(sections)
     current = None
-    for paper, st, so in sections:
+    for paper, st, so, sid in sections:
         if paper != current:
             current = paper
-            L += [f"## {'Paper 001' if paper == 'paper001' else 'Paper 000'}", "", f"*{PAPERS[paper]}*", ""]
-        L += [f"### {st.title}", ""]
+            L += [_md_anchor(paper), "", f"## {_paper_heading(paper)}", "", f"*{PAPERS[paper]}*", ""]
+        L += [_md_anchor(sid), "", f"### {st.title}", ""]
         if so.text:
             L += [so.text, ""]
         if so.comparisons:
-            L += ["| quantity | paper | rovlab | difference | explanation |", "| --- | --- | --- | --- | --- |"]
+            L += ["| quantity | paper | source | rovlab | difference | explanation |",
+                  "| --- | --- | --- | --- | --- | --- |"]
             for r in so.comparisons:
                 unit = f" ({r['unit']})" if r.get("unit") else ""
-                cells = (f"{r['quantity']}{unit}", _fmt(r["paper"]), _fmt(r["rovlab"]), _diff(r), r["explanation"])
-                # a '|' inside a cell (norms, |G|, block lists) would split the row
-                L.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
+                L.append(_md_row((f"{r['quantity']}{unit}", _fmt(r["paper"]), r.get("source") or "-",
+                                  _fmt(r["rovlab"]), _diff(r), r["explanation"])))
             L.append("")
         for stem, cap in so.figures:
             L.append(f"- figure: [{cap}](figures/{stem}.png)")
-        for name in so.tables:
-            L.append(f"- table: [tables/{name}.csv](tables/{name}.csv)")
+        for name, rows in so.tables.items():
+            if rows:  # an empty table writes no CSV (see reproduce), so it gets no link either
+                L.append(f"- table: [tables/{name}.csv](tables/{name}.csv)")
         L.append("")
     return "\n".join(L)
+
+
+def _md_anchor(sid: str) -> str:
+    # an explicit anchor: the same id as index.html, whatever a renderer's heading slugs are
+    return f'<a id="{sid}"></a>'
+
+
+def _md_row(cells) -> str:
+    # a '|' inside a cell (norms, |G|, block lists) would split the row, a line break end it
+    return "| " + " | ".join(str(c).replace("|", "\\|").replace("\n", " ") for c in cells) + " |"
+
+
+def _md_link(text: str, sid: str) -> str:
+    return "[" + re.sub(r"([\[\]])", r"\\\1", str(text)) + f"](#{sid})"
+
+
+def _grouped(verdicts):
+    """The verdicts by paper, in the report's order of the papers."""
+    order = list(dict.fromkeys(v["paper"] for v in verdicts))
+    return [(p, [v for v in verdicts if v["paper"] == p]) for p in order]
+
+
+def _markdown_verdicts(results) -> list:
+    L = [_md_anchor("verdicts"), "", "## Verdicts", ""]
+    verdicts = results.get("verdicts") or []
+    if not verdicts:
+        return L + [_no_verdicts(results), ""]
+    L += [_verdict_counts(verdicts), ""]
+    for paper, rows in _grouped(verdicts):
+        L += [f"**{_paper_heading(paper)}** ({_verdict_counts(rows)[:-1]})", "",
+              "| claim | paper | source | rovlab | verdict | reason |", "| --- | --- | --- | --- | --- | --- |"]
+        L += [_md_row((_md_link(v["claim"], v["section"]), _fmt(v["paper_value"]), v["source"],
+                       _fmt(v["rovlab_value"]), f"**{v['verdict']}**", v["reason"])) for v in rows]
+        L.append("")
+    return L
+
+
+def _markdown_contents(sections) -> list:
+    L = [_md_anchor("contents"), "", "## Contents", "", f"- {_md_link('Verdicts', 'verdicts')}"]
+    current = None
+    for paper, st, _so, sid in sections:
+        if paper != current:
+            current = paper
+            L.append(f"- {_md_link(_paper_heading(paper), paper)}: *{PAPERS[paper]}*")
+        L.append(f"  - {_md_link(st.title, sid)}")
+    return L + [""]
 
 
 # ------------------------------------------------------------------------------ index.html
 _CSS = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}"
         "table{border-collapse:collapse;margin:1em 0;font-size:90%}td,th{border:1px solid #ccc;"
         "padding:3px 6px;vertical-align:top}th{background:#f0f0f0}img{max-width:100%;border:1px solid #ddd}"
-        "figure{margin:1em 0}figcaption{font-size:90%;color:#555}")
+        "figure{margin:1em 0}figcaption{font-size:90%;color:#555}"
+        "tr.v-reproduced td.verdict{background:#e3f2e3}tr.v-partly td.verdict{background:#fbf1d0}"
+        "tr.v-not-reproduced td.verdict{background:#f6dede}tr.v-refuted td.verdict{background:#eab9b9}"
+        "nav ul{margin:0.3em 0}")
 
 
 def _html(results, sections, quick) -> str:
@@ -211,27 +329,66 @@ def _html(results, sections, quick) -> str:
     if results.get("errors"):
         H.append("<p><b>Stages that failed:</b> " + e("; ".join(f"{k}: {v}" for k, v in results["errors"].items()))
                  + "</p>")
+    H += _html_verdicts(results) + _html_contents(sections)
     current = None
-    for paper, st, so in sections:
+    for paper, st, so, sid in sections:
         if paper != current:
             current = paper
-            H += [f"<h2>{'Paper 001' if paper == 'paper001' else 'Paper 000'}</h2>", f"<p><i>{e(PAPERS[paper])}</i></p>"]
-        H.append(f"<h3>{e(st.title)}</h3>")
+            H += [f"<h2 id='{paper}'>{_paper_heading(paper)}</h2>", f"<p><i>{e(PAPERS[paper])}</i></p>"]
+        H.append(f"<h3 id='{sid}'>{e(st.title)}</h3>")
         if so.text:
             H.append(f"<p>{e(so.text)}</p>")
         if so.comparisons:
-            H.append("<table><tr><th>quantity</th><th>paper</th><th>rovlab</th><th>difference</th>"
-                     "<th>explanation</th></tr>")
+            H.append("<table class='comparison'><tr><th>quantity</th><th>paper</th><th>source</th><th>rovlab</th>"
+                     "<th>difference</th><th>explanation</th></tr>")
             for r in so.comparisons:
                 unit = f" ({r['unit']})" if r.get("unit") else ""
                 H.append(f"<tr><td>{e(r['quantity'] + unit)}</td><td>{e(_fmt(r['paper']))}</td>"
-                         f"<td>{e(_fmt(r['rovlab']))}</td><td>{e(_diff(r))}</td><td>{e(r['explanation'])}</td></tr>")
+                         f"<td>{e(r.get('source') or '-')}</td><td>{e(_fmt(r['rovlab']))}</td><td>{e(_diff(r))}</td>"
+                         f"<td>{e(r['explanation'])}</td></tr>")
             H.append("</table>")
         for stem, cap in so.figures:
             H.append(f"<figure><img src='figures/{e(stem)}.png' alt='{e(cap)}'>"
                      f"<figcaption>{e(cap)} (<a href='figures/{e(stem)}.pdf'>PDF</a>)</figcaption></figure>")
-        if so.tables:
-            H.append("<p>Tables: " + ", ".join(f"<a href='tables/{e(n)}.csv'>{e(n)}.csv</a>" for n in so.tables)
+        written = [n for n, rows in so.tables.items() if rows]  # an empty table writes no CSV
+        if written:
+            H.append("<p>Tables: " + ", ".join(f"<a href='tables/{e(n)}.csv'>{e(n)}.csv</a>" for n in written)
                      + "</p>")
     H.append("</body></html>")
     return "\n".join(H) + "\n"
+
+
+def _html_verdicts(results) -> list:
+    e = html.escape
+    H = ["<h2 id='verdicts'>Verdicts</h2>"]
+    verdicts = results.get("verdicts") or []
+    if not verdicts:
+        return H + [f"<p id='verdict-counts'>{e(_no_verdicts(results))}</p>"]
+    H += [f"<p id='verdict-counts'>{e(_verdict_counts(verdicts))}</p>",
+          "<table id='verdict-table'><tr><th>claim</th><th>paper</th><th>source</th><th>rovlab</th>"
+          "<th>verdict</th><th>reason</th></tr>"]
+    for paper, rows in _grouped(verdicts):
+        H.append(f"<tr><th colspan='6'><a href='#{paper}'>{_paper_heading(paper)}</a>: "
+                 f"{e(_verdict_counts(rows))}</th></tr>")
+        for v in rows:
+            H.append(f"<tr class='v-{v['verdict'].replace(' ', '-')}'>"
+                     f"<td><a href='#{v['section']}'>{e(v['claim'])}</a></td><td>{e(_fmt(v['paper_value']))}</td>"
+                     f"<td>{e(v['source'])}</td><td>{e(_fmt(v['rovlab_value']))}</td>"
+                     f"<td class='verdict'>{e(v['verdict'])}</td><td>{e(v['reason'])}</td></tr>")
+    return H + ["</table>"]
+
+
+def _html_contents(sections) -> list:
+    e = html.escape
+    H = ["<nav id='contents'><h2>Contents</h2><ul>", "<li><a href='#verdicts'>Verdicts</a></li>"]
+    current = None
+    for paper, st, _so, sid in sections:
+        if paper != current:
+            if current is not None:
+                H.append("</ul></li>")
+            current = paper
+            H.append(f"<li><a href='#{paper}'>{_paper_heading(paper)}</a>: <i>{e(PAPERS[paper])}</i><ul>")
+        H.append(f"<li><a href='#{sid}'>{e(st.title)}</a></li>")
+    if current is not None:
+        H.append("</ul></li>")
+    return H + ["</ul></nav>"]

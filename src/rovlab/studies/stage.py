@@ -2,7 +2,12 @@
 
 A stage is ``run(ctx: StudyContext) -> StageOutput``; `rovlab.studies.reproduce` runs the
 `STAGES` of `rovlab.studies.paper001` and `rovlab.studies.paper000` and writes what they return
-(results.json entries, CSV tables, figures, the paper-vs-rovlab comparison rows).
+(results.json entries, CSV tables, figures, the paper-vs-rovlab comparison rows and the
+verdicts on the papers' headline claims).
+
+Every number of a paper that a stage quotes says where the paper prints it (``source``: "paper
+001 sec 8, Table 2", "paper 000 Fig. 14", "paper 001 eq 39"), so a referee can check the quote
+without searching the paper.
 """
 
 from __future__ import annotations
@@ -11,7 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-__all__ = ["StudyContext", "StageOutput", "Stage", "comparison_row", "stage_figure"]
+__all__ = ["StudyContext", "StageOutput", "Stage", "VERDICTS", "comparison_row", "verdict_row",
+           "stage_figure"]
 
 
 @dataclass
@@ -36,10 +42,31 @@ class StudyContext:
 
 @dataclass
 class StageOutput:
+    """What a stage returns; `rovlab.studies.reproduce` writes each part.
+
+    Attributes
+    ----------
+    results : dict
+        JSON-ready numbers, merged into results.json under the stage's paper.
+    tables : dict
+        name -> list of row dicts, written as tables/NAME.csv (an empty list writes nothing).
+    figures : list
+        (stem, caption) of the figures the stage saved with `stage_figure`.
+    comparisons : list
+        `comparison_row` dicts: every number the paper prints beside rovlab's.
+    verdicts : list
+        `verdict_row` dicts: the stage's headline claims of the paper and whether rovlab
+        reproduces them.  Given only for the papers' vehicle (``ctx.paper_vehicle``): on another
+        vehicle the papers claim nothing.
+    text : str
+        A paragraph printed under the stage's heading (Markdown).
+    """
+
     results: dict
-    tables: dict = field(default_factory=dict)        # name -> list of row dicts
-    figures: list = field(default_factory=list)       # (stem, caption)
-    comparisons: list = field(default_factory=list)   # rows: quantity, paper, rovlab, difference, explanation
+    tables: dict = field(default_factory=dict)
+    figures: list = field(default_factory=list)
+    comparisons: list = field(default_factory=list)
+    verdicts: list = field(default_factory=list)
     text: str = ""
 
 
@@ -55,12 +82,82 @@ def _pct(a, b):
     return None if b in (0, None) or a is None else 100.0 * (a - b) / b
 
 
-def comparison_row(quantity, paper, rovlab, explanation, unit=""):
-    """One row of REPRODUCTION.md: the paper's value beside rovlab's, the difference (per cent,
-    when both are numbers) and the explanation."""
+def comparison_row(quantity, paper, rovlab, explanation, unit="", source=""):
+    """One row of REPRODUCTION.md: the paper's value beside rovlab's, the difference and why.
+
+    Parameters
+    ----------
+    quantity : str
+        What is compared ("std z, PD-Hinf").
+    paper : number, str or None
+        The value the paper prints; None where it prints none (or the vehicle is not the
+        papers', `StudyContext.paper`).
+    rovlab : number, str or None
+        rovlab's value.
+    explanation : str
+        Why the two differ (or agree), built from what rovlab computed.
+    unit : str, optional
+        Unit of both values.
+    source : str, optional
+        Where the paper prints ``paper``: "paper 001 sec 8, Table 2", "paper 000 Fig. 14",
+        "paper 001 eq 39".  Empty only for a row with no paper value; the report's tests ask
+        for one on every other row.
+
+    Returns
+    -------
+    dict
+        quantity, unit, paper, source, rovlab, difference_percent (per cent of the paper's
+        value, when both are numbers; else None), explanation.
+    """
     diff = _pct(rovlab, paper) if isinstance(paper, (int, float)) and isinstance(rovlab, (int, float)) else None
-    return {"quantity": quantity, "unit": unit, "paper": paper, "rovlab": rovlab,
+    return {"quantity": quantity, "unit": unit, "paper": paper, "source": source, "rovlab": rovlab,
             "difference_percent": diff, "explanation": explanation}
+
+
+#: the only verdicts on a paper's claim, strongest first: "partly" reproduces a part of the claim
+#: (a ranking in some DOFs, a pattern without its numbers); "not reproduced" finds no support for
+#: it at this run's fidelity; "refuted" finds evidence against it
+VERDICTS = ("reproduced", "partly", "not reproduced", "refuted")
+
+
+def verdict_row(claim, paper, rovlab, verdict, reason, source):
+    """One headline claim of a paper, rovlab's finding and the verdict (the report's first table).
+
+    Parameters
+    ----------
+    claim : str
+        The claim in a few words ("PD-Hinf holds depth best (Table 2)").
+    paper : number, str or None
+        The paper's value of the claim.
+    rovlab : number, str or None
+        rovlab's value.
+    verdict : str
+        One of `VERDICTS`.
+    reason : str
+        One line: why this verdict.
+    source : str
+        Where the paper makes the claim ("paper 001 sec 8, Table 2").
+
+    Returns
+    -------
+    dict
+        claim, paper_value, rovlab_value, verdict, reason, source (``paper_value`` and
+        ``rovlab_value`` so that results.json can put the paper's name under ``paper`` beside them).
+
+    Raises
+    ------
+    ValueError
+        A verdict outside `VERDICTS`, or an empty claim or source: a verdict a referee cannot
+        trace to the paper is not one.
+    """
+    if verdict not in VERDICTS:
+        raise ValueError(f"verdict = {verdict!r} for {claim!r}; choose one of {', '.join(map(repr, VERDICTS))}")
+    for name, value in (("claim", claim), ("source", source)):
+        if not isinstance(value, str) or not value.strip():
+            raise ValueError(f"{name} = {value!r} in the verdict on {claim!r}: a verdict needs its claim and "
+                             "where the paper makes it")
+    return {"claim": claim, "paper_value": paper, "rovlab_value": rovlab, "verdict": verdict,
+            "reason": reason, "source": source}
 
 
 @dataclass(frozen=True)
