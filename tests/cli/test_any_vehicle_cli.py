@@ -94,7 +94,7 @@ def test_reproduce_runs_both_papers_on_a_three_thruster_vehicle(tmp_path, mini3)
     text = (out / "REPRODUCTION.md").read_text()
     rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in text.splitlines()
             if line.startswith("| ") and not line.startswith("| quantity") and not line.startswith("| ---")]
-    assert len(rows) > 50 and all(r[1] == "-" for r in rows if len(r) == 5)
+    assert len(rows) > 50 and all(r[1] == "-" for r in rows if len(r) == 6)
     assert "actuated plant" in text   # the coupling stages say which plant and why
 
 

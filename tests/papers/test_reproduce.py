@@ -21,10 +21,8 @@ ETA = ("x", "y", "z", "phi", "theta", "psi")
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
-    out = tmp_path_factory.mktemp("rep") / "quick"
-    assert main(["reproduce", "--quick", "--seed", "3", "--out", str(out)]) == 0
-    return out
+def report(quick_report_folder):
+    return quick_report_folder
 
 
 def test_every_output_exists_and_parses(report):
@@ -72,10 +70,28 @@ def test_results_json_has_the_required_keys_and_claims(report):
     fz = p["tether"]["fz_at_20m_drift"]
     assert 0 < fz < 300.0  # a hanging cable's end carries part of its weight (300 N)
     t2 = p["table2"]
-    assert set(t2) == {"PD-Hinf", "PD-LQG/LTR", "PD"}
-    for row in t2.values():
-        assert set(row) == set(ETA) and all(np.isfinite(v) and v >= 0 for v in row.values())
-    assert t2["PD"]["z"] > max(t2["PD-Hinf"]["z"], t2["PD-LQG/LTR"]["z"])
+    # the literal reading and the feasible one, each with its saturation and what it assumed
+    assert t2["reported"] == "feasible" and {"literal", "feasible"} <= set(t2)
+    for reading in ("literal", "feasible"):
+        r = t2[reading]
+        assert set(r["std_pose"]) == {"PD-Hinf", "PD-LQG/LTR", "PD"}
+        for row in r["std_pose"].values():
+            assert set(row) == set(ETA) and all(np.isfinite(v) and v >= 0 for v in row.values())
+        assert set(r["saturated_fraction"]) == set(r["std_pose"])
+        assert {"changes", "pull_z", "capacity", "why"} <= set(r["assumed"])
+        assert sorted(r["ranking"]) == sorted(r["std_pose"])
+    lit, feas = t2["literal"], t2["feasible"]
+    # the literal reading asks more than the thrusters can lift, and they saturate for it
+    assert lit["assumed"]["pull_z"] > lit["assumed"]["capacity"]
+    assert max(lit["saturated_fraction"].values()) > 0.5
+    # the feasible one: no controller saturates in more than 20 % of the samples, none sinks or
+    # drifts away (final depth error within its spread, a few cm at most in x, y)
+    assert max(feas["saturated_fraction"].values()) <= 0.2
+    assert feas["assumed"]["changes"] and feas["assumed"]["pull_z"] < feas["assumed"]["capacity"]
+    for c, err in feas["final_pose_error"].items():
+        assert abs(err["z"]) < max(3 * feas["std_pose"][c]["z"], 0.01), (c, err)
+        assert np.hypot(err["x"], err["y"]) < 0.05, (c, err)
+    assert t2["paper_ranking"] == ["PD-LQG/LTR", "PD-Hinf", "PD"]
 
 
 def test_paper000_results_and_claims(report):
@@ -89,9 +105,23 @@ def test_paper000_results_and_claims(report):
     # the paper's blocks at 10 rad/s: {surge, pitch, heave} | {yaw, sway, roll}
     assert sorted(map(sorted, p["edmunds"]["blocks"])) == [["p", "r", "v"], ["q", "u", "w"]]
     t1 = p["table1"]
-    assert set(t1) == {"MPC", "PID", "Fuzzy", "SMC", "P-PI"}
-    for row in t1.values():
+    ctrls = t1["controllers"]
+    assert set(ctrls) == {"MPC", "PID", "Fuzzy", "SMC", "P-PI"}
+    for row in ctrls.values():
         assert set(row["two_norm"]) == {"u", "v", "w", "p", "q", "r"} and set(row["inf_norm"]) == set(row["two_norm"])
+        assert row["inf_norm_total"] == pytest.approx(sum(row["inf_norm"].values()))
+    # a ranking by each norm, consistent with the totals, and a verdict per norm against the claim
+    for k in ("two_norm", "inf_norm"):
+        totals = [ctrls[c][f"{k}_total"] for c in t1["ranking"][k]]
+        assert sorted(t1["ranking"][k]) == sorted(ctrls) and totals == sorted(totals)
+        assert t1["verdict"][k]["best"] == t1["ranking"][k][0]
+    assert "two-norm" in t1["paper_claim"] and "infinity norm" in t1["paper_claim"]
+    # both current limits with their causes, and how the reconstructed geometry moves them
+    lim = p["current_limits"]
+    assert 0 < lim["station_keeping"]["speed"] <= lim["station_keeping"]["best_heading_speed"]
+    assert lim["stability"]["cause"] and lim["station_keeping"]["cause"]
+    inclined = {g["dz"]: g for g in lim["geometry"] if g["group"] == "inclined"}
+    assert inclined[0.1]["stability"] < lim["stability"]["speed"] < inclined[-0.1]["stability"]
     sweep = p["current_sweep"]
     assert [c["speed"] for c in sweep] == sorted(c["speed"] for c in sweep) and sweep[0]["speed"] == 0.0
     assert sweep[0]["stable"] and set(sweep[0]["hinf_norm"]) == {"u", "v", "w", "p", "q", "r"}
@@ -139,8 +169,8 @@ def test_report_tables_are_well_formed_and_free_of_code_reprs(report):
     md = (report / "REPRODUCTION.md").read_text()
     for line in md.splitlines():
         if line.startswith("| "):
-            # five columns: a '|' inside a cell must be escaped
-            assert len(re.findall(r"(?<!\\)\|", line)) == 6, line
+            # six columns: a '|' inside a cell must be escaped
+            assert len(re.findall(r"(?<!\\)\|", line)) == 7, line
     for text in (md, (report / "index.html").read_text()):
         assert "{'" not in text and "':" not in text  # no Python dict printed into the prose
 

@@ -38,8 +38,11 @@ def reproduce(
                       f"tables/ in {_time.perf_counter() - t0:.1f} s")
     t2 = res.get("paper001", {}).get("table2")
     if t2:
-        for k, v in t2.items():
-            err_console.print(f"  Table 2 {k}: " + ", ".join(f"{n} {x:.3g}" for n, x in v.items()))
+        shown = t2.get("reported", "literal")
+        for k, v in t2.get(shown, {}).get("std_pose", {}).items():
+            err_console.print(f"  Table 2 ({shown} reading) {k}: " + ", ".join(f"{n} {x:.3g}" for n, x in v.items()))
+    for v in res.get("verdicts", []):
+        err_console.print(f"  {v['verdict']:>14}: {v['claim']}")
     if res.get("errors"):
         from rovlab.errors import RovlabError
 

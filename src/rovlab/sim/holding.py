@@ -169,3 +169,119 @@ def joint_utilisation(vehicle, tau, tol: float = 1e-3) -> float:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if ok(mid) else (lo, mid)
     return 1.0 / lo if lo > 0 else np.inf
+
+
+@dataclass(frozen=True)
+class StationKeepingLimit:
+    """The fastest steady current the vehicle can hold station in (`station_keeping_limit`).
+
+    Attributes
+    ----------
+    speed : float
+        m/s; the largest current speed at which the steady holding force is within the thrusters'
+        capacity (per DOF and jointly) and leaves an uncontrolled roll / pitch within the tilt limit.
+    cause : str
+        What binds just above ``speed``, in words (empty when ``speed`` is the search's upper end).
+    heading : float
+        The vehicle's heading (rad) the limit is for.
+    demand : HoldingDemand
+        The holding demand just above the limit (None when not reached).
+    """
+
+    speed: float
+    cause: str
+    heading: float
+    demand: HoldingDemand | None = None
+
+    def to_dict(self) -> dict:
+        return {"speed": float(self.speed), "cause": self.cause, "heading_deg": float(np.degrees(self.heading))}
+
+
+def _holdable(hd: HoldingDemand, tilt_limit: float) -> str:
+    """"" when the holding demand ``hd`` can be served, else what fails first, in words."""
+    tau = hd.force
+    for k, i in enumerate(hd.controlled):
+        if not hd.lo[k] - 1e-9 <= tau[i] <= hd.hi[k] + 1e-9:
+            return (f"{ETA_NAMES[i]} ({DOF_WORDS[i]}) needs {tau[i]:.3g} {TAU_UNITS[i]}, beyond the "
+                    f"{hd.lo[k]:.3g}..{hd.hi[k]:.3g} {TAU_UNITS[i]} the thrusters deliver")
+    if hd.utilisation > 1.0:
+        shared = ", ".join(f"{ETA_NAMES[i]} {tau[i]:.3g} {TAU_UNITS[i]}" for i in hd.controlled if abs(tau[i]) > 1e-9)
+        return f"the thrusters cannot deliver {shared} together ({100 * hd.utilisation:.0f} % of their joint capability)"
+    for name, ang in hd.tilt.items():
+        if abs(ang) > tilt_limit:
+            return (f"the uncontrolled {name} tilts {np.degrees(ang):.1f} deg (beyond {np.degrees(tilt_limit):g} deg) "
+                    "under the current's moment and the moment of the thrust holding station")
+    for i in range(6):
+        if i not in hd.controlled and i not in (3, 4) and abs(tau[i]) > 1e-9:
+            return f"the vehicle does not control {ETA_NAMES[i]} ({DOF_WORDS[i]}), where the current pushes it"
+    return ""
+
+
+def station_keeping_limit(vehicle, attack: float, sideslip: float, *, heading: float = 0.0,
+                          depth: float = 0.0, max_speed: float = 10.0, tol: float = 1e-3,
+                          tilt_limit_deg: float = TILT_LIMIT_DEG) -> StationKeepingLimit:
+    """The fastest steady current (attack, sideslip, constant in NED) in which ``vehicle`` can
+    hold station at ``heading``, for lack of thrust (`holding_demand`, Fossen 2021 eq 10.137 at
+    rest).
+
+    Bisection on the speed: the holding force grows monotonically with the current (drag and
+    Munk moment), so feasibility is lost once.  This is the limit a controller meets before any
+    loop-stability question arises: beyond it no controller can hold the vehicle still.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    attack, sideslip : float
+        Current direction (rad), as in `rovlab.sim.scenario.Scenario.current`.
+    heading : float
+        The vehicle's heading psi (rad).
+    depth : float
+        The station's depth z (m).
+    max_speed : float
+        Upper end of the search (m/s).
+    tol : float
+        Bisection tolerance (m/s).
+    tilt_limit_deg : float
+        Largest static tilt of an uncontrolled roll / pitch accepted (deg).
+
+    Returns
+    -------
+    StationKeepingLimit
+    """
+    from rovlab.sim.scenario import Scenario
+
+    lim = np.radians(tilt_limit_deg)
+    eta = (0.0, 0.0, float(depth), 0.0, 0.0, float(heading))
+
+    def demand(s):
+        sc = Scenario(duration=1.0, eta_ref=eta, current=(float(s), float(attack), float(sideslip)))
+        return holding_demand(vehicle, sc, tilt_limit_deg=tilt_limit_deg, margin=1.0)
+
+    hd = demand(0.0)
+    why = _holdable(hd, lim)
+    if why:
+        return StationKeepingLimit(0.0, f"without current already: {why}", float(heading), hd)
+    hd_top = demand(max_speed)
+    if not _holdable(hd_top, lim):
+        return StationKeepingLimit(float(max_speed), "", float(heading), None)
+    lo, hi, hd_hi = 0.0, float(max_speed), hd_top
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        hm = demand(mid)
+        if not _holdable(hm, lim):
+            lo = mid
+        else:
+            hi, hd_hi = mid, hm
+    return StationKeepingLimit(lo, f"at {hi:.4g} m/s " + _holdable(hd_hi, lim), float(heading), hd_hi)
+
+
+def best_heading_limit(vehicle, attack: float, sideslip: float, *, n_headings: int = 72,
+                       **kwargs) -> StationKeepingLimit:
+    """`station_keeping_limit` at the heading (of ``n_headings`` evenly spaced) that holds the
+    fastest current: a vehicle free to turn into the current holds more than at a fixed heading."""
+    best = None
+    for psi in np.linspace(0.0, 2 * np.pi, int(n_headings), endpoint=False):
+        r = station_keeping_limit(vehicle, attack, sideslip, heading=float(psi), **kwargs)
+        if best is None or r.speed > best.speed + 1e-12:
+            best = r
+    return best

@@ -16,7 +16,7 @@ from rovlab.signals import NU_NAMES, NU_UNITS
 from rovlab.studies.parameters import PAPER000_OMEGA0 as OMEGA0
 from rovlab.studies.parameters import PAPER001_OMEGA0
 from rovlab.studies.parameters import coupling_analysis, is_paper_vehicle, study_parameters
-from rovlab.studies.stage import Stage, StageOutput, StudyContext, comparison_row, stage_figure
+from rovlab.studies.stage import Stage, StageOutput, StudyContext, comparison_row, stage_figure, verdict_row
 
 __all__ = ["STAGES", "OMEGA0", "scaled_velocity_plants", "velocity_setpoint"]
 #: printed in paper 000 (section "Block diagonal dominance model for ROV")
@@ -25,6 +25,8 @@ PAPER_DOMINANCE = {"unscaled": {"row_2norm": 4.9e3, "col_2norm": 3.3e3},
                    "edmunds": {"row_2norm": 323.0, "col_2norm": 497.0},
                    "one_norm": {"row_2norm": 323.0, "col_2norm": 497.0}}
 PAPER_EDMUNDS_ORDER = ["u", "q", "w", "r", "v", "p"]  # surge, pitch, heave, yaw, sway, roll
+#: where paper 000 prints the dominance numbers and the Edmunds order
+DOM_SOURCE = 'paper 000 sec "Block diagonal dominance model for ROV"'
 #: Figs 15-17 on the RRC ROV II (the set point is lost; "the vehicle moves diagonally"): u = v =
 #: 0.08 m/s from rest.  Sway is the limit: 96 N of sideways thrust against 1029.5 N s/m of damping
 #: is 0.093 m/s at most
@@ -118,13 +120,35 @@ def coupling(ctx: StudyContext) -> StageOutput:
                                        "norm); the paper does not say which PF variant it used"}[name]
             out.comparisons.append(comparison_row(f"{name} {k.replace('_2norm', '')} dominance 2-norm",
                                                   ctx.paper(pd[k]), dom[name][k],
-                                                  why if ctx.paper_vehicle else why.split(";")[0]))
+                                                  why if ctx.paper_vehicle else why.split(";")[0],
+                                                  source=DOM_SOURCE))
     same = sorted(map(sorted, d["edmunds"]["block_labels"])) == [["p", "r", "v"], ["q", "u", "w"]]
     out.comparisons.append(comparison_row(
         "Edmunds output order", ctx.paper(" ".join(PAPER_EDMUNDS_ORDER)), " ".join(outs),
         ("same blocks {u, w, q} | {v, r, p} as the paper's (surge, pitch, heave | yaw, sway, roll); "
-         "the order inside a block is by index" if same else "different blocks: see the figures")
-        if ctx.paper_vehicle else "blocks " + " | ".join("{" + ", ".join(b) + "}" for b in d["edmunds"]["block_labels"])))
+         "the order inside a block is by index; the paper's block sizes are lost in its text ('grouped into "
+         "two blocks of' ..., Fig. 7), 3 + 3 is read from its order" if same else "different blocks: see the figures")
+        if ctx.paper_vehicle else "blocks " + " | ".join("{" + ", ".join(b) + "}" for b in d["edmunds"]["block_labels"]),
+        source=DOM_SOURCE + ", Fig. 7"))
+    if ctx.paper_vehicle:
+        pf_low = dom.get("perron_frobenius", {}).get("row_2norm", np.inf) < dom["edmunds"]["row_2norm"]
+        eq = abs(dom["edmunds"]["row_2norm"] - dom.get("one_norm", {}).get("row_2norm", np.nan)) \
+            <= 1e-6 * dom["edmunds"]["row_2norm"]
+        out.verdicts += [
+            verdict_row("the dominance two-norms: 4.9e3 / 3.3e3 unscaled, Edmunds = one-norm 323 / 497, PF 159 / 334",
+                        "4.9e3 / 3.3e3; 323 / 497; 159 / 334",
+                        f"{dom['unscaled']['row_2norm']:.3g} / {dom['unscaled']['col_2norm']:.3g}; "
+                        f"{dom['edmunds']['row_2norm']:.3g} / {dom['edmunds']['col_2norm']:.3g}; "
+                        + (f"{dom['perron_frobenius']['row_2norm']:.3g} / {dom['perron_frobenius']['col_2norm']:.3g}"
+                           if "perron_frobenius" in dom else "-"),
+                        "partly" if eq and pf_low else "not reproduced",
+                        ("the pattern holds (Edmunds equal to one-norm, PF lowest by rows); the values depend on the "
+                         "frequency grid, which the paper does not print" if eq and pf_low else
+                         "the paper's pattern is not reproduced: see the rows"), DOM_SOURCE),
+            verdict_row("Edmunds at 10 rad/s pairs {surge, pitch, heave} | {yaw, sway, roll}",
+                        " ".join(PAPER_EDMUNDS_ORDER), " ".join(outs), "reproduced" if same else "not reproduced",
+                        "same blocks; the order inside a block is by index" if same else "different blocks",
+                        DOM_SOURCE + ", Fig. 7")]
     out.text = (f"{plant_why[0].upper() + plant_why[1:]}, rank {d['rank']} of {an.n}, {grid}.  "
                 "Notes: " + "; ".join(an.notes))
     return out
@@ -237,7 +261,12 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
     if natural is None:
         nat = DecentralizedMPCDesign(scaling=None, blocks=tuple(nat_blocks), mpc=dataclasses.replace(tmpl), dt=0.01)
         try:
-            nat.design(G)
+            import warnings
+
+            with warnings.catch_warnings():
+                # the listed order's block loop is expected to be unstable (reported in the text)
+                warnings.simplefilter("ignore")
+                nat.design(G)
             bad = [k for k, dd in enumerate(nat.designs_) if not dd.stable_]
             natural = ("designable, but the unconstrained loop of block(s) "
                        f"{', '.join(str(nat.block_plants_[k].output_labels) for k in bad)} is not "
@@ -281,10 +310,20 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
     for k, x in runs.items():
         if "error" in x:
             out.comparisons.append(comparison_row(f"{k}: MPC design", None, "failed", x["error"]))
-    out.comparisons.append(comparison_row("best scaling under MPC", ctx.paper("Edmunds (text)"), best,
+    out.comparisons.append(comparison_row("best scaling under MPC", ctx.paper("Edmunds"), best,
                                           f"same MPC tuning (p = {tmpl.p:.3g}, N = {tmpl.N}, Tp = {tmpl.Tp:.3g} s, "
                                           f"R = {tmpl.R:g}) on every scaled plant: the scaling sets the relative "
-                                          "weight of the loops"))
+                                          "weight of the loops",
+                                          source='paper 000 sec "Robust analysis on ROV using various scaling '
+                                                 'methods", Figs 15-17'))
+    if ctx.paper_vehicle:
+        out.verdicts.append(verdict_row(
+            "Edmunds scaling gives the decentralized MPC the best velocity response of the scalings", "Edmunds",
+            best, "reproduced" if best.split(" = ")[0] == "edmunds" and " = " not in best else
+            ("partly" if "edmunds" in best.split(" = ") else "not reproduced"),
+            "two-norm of the velocity error, " + ", ".join(f"{k} {x:.3g}" for k, x in tot.items())
+            + "; a scalar scaling per block leaves a block's MPC unchanged",
+            'paper 000 sec "Robust analysis on ROV using various scaling methods", Figs 15-17'))
     for k in ok:
         if k == "none":
             continue
@@ -312,30 +351,87 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
 
 
 # ------------------------------------------------------------------------------ Table 1
-def table1(ctx: StudyContext) -> StageOutput:
-    """MPC (Edmunds) against PID, fuzzy, SMC and P-PI under current (paper 000 Fig. 18, Table 1)."""
-    from rovlab.plot._figure import subplots
+#: paper 000 sec "Comparisons with different controllers under fixed control parameters": "the
+#: proposed MPC controller ... performs slightly better (as seen in the two-norm and infinity norm
+#: of the velocity response) than other controllers" (Table 1's values are lost in the print)
+TABLE1_CLAIM = "MPC (Edmunds) best by the two-norm and by the infinity norm"
+TABLE1_SOURCE = 'paper 000 sec "Comparisons with different controllers under fixed control parameters", Table 1'
+NORMS = ("two_norm", "inf_norm")
+NORM_WORDS = {"two_norm": "two-norm", "inf_norm": "infinity norm"}
+#: a controller "reaches" the set point when its final position error is below this share of the step
+REACHED = 0.05
 
+
+def table1_norms(vehicle, *, current=None, duration: float = 60.0, keep_results: bool = False) -> dict:
+    """Table 1's run (paper 000, Fig. 18): each controller on the station-keeping step under
+    current, both norms of the velocity response per DOF, and a ranking by each.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    current : (speed m/s, attack deg, sideslip deg) or None for the ``current`` preset's
+    duration : s
+    keep_results : also return the SimResults (``results``) and designs' parameters (``used``)
+
+    Returns
+    -------
+    dict : ``controllers`` {label: {two_norm: {u..r}, inf_norm: {u..r}, two_norm_total,
+        inf_norm_total (sums over the six DOF), saturated_fraction, final_position_error,
+        relative_steady_state_error, max_abs_heave_velocity, stable}}, ``ranking`` {two_norm:
+        [labels, smallest total first], inf_norm: [...]}, ``ranking_reached`` (the same over the
+        controllers whose final error is below `REACHED` of the step), ``lower_by_dof`` {norm: {label: the
+        DOF in which it has the lowest norm of all}}, ``scenario`` (set point, current, duration).
+    """
     from rovlab.metrics.performance import performance_metrics
     from rovlab.presets import design_controller
     from rovlab.sim.scenario import load_scenario
     from rovlab.sim.simulate import simulate
 
-    v = ctx.vehicle
-    sc = load_scenario("current", duration=20.0 if ctx.quick else 60.0)
-    table, extra, res, used = {}, {}, {}, {}
+    over = {"duration": float(duration)}
+    if current is not None:
+        spd, a, b = (float(x) for x in current)
+        over["current"] = (spd, np.radians(a), np.radians(b))
+    sc = load_scenario("current", **over)
+    step = float(np.linalg.norm(np.asarray(sc.eta_ref[:3])))
+    n = int(round(sc.duration / sc.dt))
+    ctrls, res, used = {}, {}, {}
     for label, name in TABLE1_CONTROLLERS.items():
-        vd = design_controller(v, name, params=study_parameters(v, name, OMEGA0), dt=0.01)
-        ctrl, used[label] = vd.controller, vd.parameters()
-        r = simulate(v, ctrl, sc)
-        m = performance_metrics(r, v)
-        table[label] = {"two_norm": m["two_norm"], "inf_norm": m["inf_norm"]}
-        step = float(np.linalg.norm(np.asarray(sc.eta_ref[:3])))
-        extra[label] = {"final_position_error": m["final_position_error"],
-                        "relative_steady_state_error": m["final_position_error"] / step,
-                        "max_abs_heave_velocity": m["inf_norm"]["w"], "stable": m["stable"],
-                        "saturated_samples": m["saturated_samples"]}
-        res[label] = r
+        vd = design_controller(vehicle, name, params=study_parameters(vehicle, name, OMEGA0), dt=0.01)
+        r = simulate(vehicle, vd.controller, sc)
+        m = performance_metrics(r, vehicle)
+        ctrls[label] = {"two_norm": m["two_norm"], "inf_norm": m["inf_norm"],
+                        "two_norm_total": float(sum(m["two_norm"].values())),
+                        "inf_norm_total": float(sum(m["inf_norm"].values())),
+                        "saturated_fraction": m["saturated_samples"] / n,
+                        "final_position_error": m["final_position_error"],
+                        "relative_steady_state_error": m["final_position_error"] / step if step > 0 else 0.0,
+                        "max_abs_heave_velocity": m["inf_norm"]["w"], "stable": m["stable"]}
+        res[label], used[label] = r, vd.parameters()
+    ranking = {k: sorted(ctrls, key=lambda c: ctrls[c][f"{k}_total"]) for k in NORMS}
+    # a velocity norm also rewards a controller that stops short of the set point: the same
+    # rankings over those that reach it (final error below REACHED of the step)
+    reached = {k: [c for c in ranking[k] if ctrls[c]["relative_steady_state_error"] < REACHED] for k in NORMS}
+    lower = {k: {c: [d for d in NU_NAMES if ctrls[c][k][d] <= min(ctrls[o][k][d] for o in ctrls)]
+                 for c in ctrls} for k in NORMS}
+    spd, a, b = sc.current
+    out = {"controllers": ctrls, "ranking": ranking, "ranking_reached": reached, "reached_below": REACHED,
+           "lower_by_dof": lower,
+           "scenario": {"setpoint": list(sc.eta_ref), "current": [spd, float(np.degrees(a)), float(np.degrees(b))],
+                        "duration": sc.duration}}
+    if keep_results:
+        out["results"], out["used"], out["scenario_obj"] = res, used, sc
+    return out
+
+
+def table1(ctx: StudyContext) -> StageOutput:
+    """MPC (Edmunds) against PID, fuzzy, SMC and P-PI under current (paper 000 Fig. 18, Table 1),
+    ranked by each norm the paper names."""
+    from rovlab.plot._figure import subplots
+
+    v = ctx.vehicle
+    t1 = table1_norms(v, duration=20.0 if ctx.quick else 60.0, keep_results=True)
+    res, used, sc = t1.pop("results"), t1.pop("used"), t1.pop("scenario_obj")
+    ctrls = t1["controllers"]
     fig, axes = subplots(2, 3, figsize=(12, 6), sharex=True)
     for i, ax in enumerate(axes.ravel()):
         for label, r in res.items():
@@ -348,37 +444,67 @@ def table1(ctx: StudyContext) -> StageOutput:
     fig.suptitle(f"Fig. 18: velocity responses under a {spd:g} m/s current (attack {np.degrees(a):.0f} deg, "
                  f"sideslip {np.degrees(b):.0f} deg), station-keeping step", fontsize=10)
     fig.tight_layout()
-    out = StageOutput({"table1": table, "table1_run": {
-        "scenario": "current", "setpoint": list(sc.eta_ref), "current": [spd, float(np.degrees(a)), float(np.degrees(b))],
-        "duration": sc.duration, "extra": extra}})
+    verdict = {}
+    for k in NORMS:
+        best = t1["ranking"][k][0]
+        verdict[k] = {"paper": "MPC best", "best": best, "mpc_rank": t1["ranking"][k].index("MPC") + 1,
+                      "reproduced": best == "MPC"}
+    t1["paper_claim"] = ctx.paper(TABLE1_CLAIM)
+    t1["verdict"] = verdict
+    out = StageOutput({"table1": t1})
     stage_figure(ctx, fig, "fig18_controllers_under_current", "Fig. 18: MPC (Edmunds) against PID, fuzzy, SMC "
-          "and P-PI under current", out)
+                 "and P-PI under current", out)
     out.tables = {"table1": [{"controller": k, **{f"two_norm_{n}": t["two_norm"][n] for n in NU_NAMES},
                               **{f"inf_norm_{n}": t["inf_norm"][n] for n in NU_NAMES},
-                              **extra[k]} for k, t in table.items()]}
-    tot = {k: sum(t["two_norm"].values()) for k, t in table.items()}
-    reach = {k: e["relative_steady_state_error"] for k, e in extra.items()}
-    # a velocity two-norm rewards not moving: rank among the controllers that reach the set point
-    reached = [k for k in tot if reach[k] < 0.05]
-    best_reached = min(reached, key=tot.get) if reached else None
+                              "two_norm_total": t["two_norm_total"], "inf_norm_total": t["inf_norm_total"],
+                              **{f: t[f] for f in ("final_position_error", "relative_steady_state_error",
+                                                   "saturated_fraction", "stable")}} for k, t in ctrls.items()]}
+    reach = {k: c["relative_steady_state_error"] for k, c in ctrls.items()}
+    reached = t1["ranking_reached"]["two_norm"]
+    for k in NORMS:
+        word = NORM_WORDS[k]
+        rank = t1["ranking"][k]
+        mpc_low = t1["lower_by_dof"][k]["MPC"]
+        rival = rank[0] if rank[0] != "MPC" else rank[1]
+        out.comparisons.append(comparison_row(
+            f"best {word} of the velocity response (sum over u..r)", ctx.paper("MPC (Edmunds)"), rank[0],
+            "ranking " + " < ".join(f"{c} {ctrls[c][k + '_total']:.3g}" for c in rank) + "; MPC lowest in "
+            f"{len(mpc_low)} of 6 DOF ({', '.join(mpc_low) or 'none'}), {rival} in "
+            f"{len(t1['lower_by_dof'][k][rival])}", source=TABLE1_SOURCE))
+        if ctx.paper_vehicle:
+            ok = rank[0] == "MPC"
+            out.verdicts.append(verdict_row(
+                f"the decentralized MPC (Edmunds) is best by the {word} of the velocity response (Table 1)",
+                "MPC best (values lost)", f"MPC {rank.index('MPC') + 1} of {len(rank)}",
+                "reproduced" if ok else ("partly" if t1["ranking_reached"][k][:1] == ["MPC"] else "not reproduced"),
+                f"{word}: {' < '.join(rank)}; among those reaching the set point {' < '.join(t1['ranking_reached'][k])} "
+                f"(a {spd:g} m/s current at 45 / 45 deg; the speed is not printed)", TABLE1_SOURCE))
+    used_fuzzy_ki = np.asarray(used["Fuzzy"].get("Ki", 0.0), float)
+    fuzzy_src = 'paper 000 sec "Comparisons with different controllers under fixed control parameters", Fig. 18 text'
     out.comparisons += [
-        comparison_row("best two-norm of the velocity response", ctx.paper("MPC (Edmunds)"), min(tot, key=tot.get),
-                       "sum over u..r; " + ", ".join(f"{k} {x:.3g}" for k, x in tot.items())),
-        comparison_row("best two-norm among controllers that reach the set point (< 5 % error)",
-                       ctx.paper("MPC (Edmunds)"), best_reached,
-                       "a small velocity norm can also mean a controller that stops short: "
-                       + ", ".join(f"{k} {100 * x:.1f} %" for k, x in reach.items())),
+        *[comparison_row(f"best {NORM_WORDS[k]} among controllers that reach the set point "
+                         f"(< {100 * REACHED:g} % error)", ctx.paper("MPC (Edmunds)"),
+                         (t1["ranking_reached"][k] or [None])[0],
+                         "a small velocity norm can also mean a controller that stops short: final error "
+                         + ", ".join(f"{c} {100 * x:.1f} %" for c, x in reach.items()), source=TABLE1_SOURCE)
+          for k in NORMS],
         comparison_row("fuzzy steady-state error", ctx.paper("~50 %"), 100 * reach["Fuzzy"],
                        "final position error over the step size; "
                        + ("the fuzzy PD has no integral action, so the current's drag is held by an error"
-                          if not np.any(np.asarray(used["Fuzzy"].get("Ki", 0.0), float)) else
+                          if not np.any(used_fuzzy_ki) else
                           "the fuzzy controller has an integral term here (Ki "
                           + ", ".join(f"{k:.3g}" for k in np.atleast_1d(used["Fuzzy"]["Ki"]))
-                          + "), which holds the current's drag without a standing error"), "%"),
-        comparison_row("fuzzy heave velocity excursion", ctx.paper("~1"), extra["Fuzzy"]["max_abs_heave_velocity"],
-                       f"max |w| with the {spd:g} m/s current", "m/s"),
+                          + "), which holds the current's drag without a standing error"), "%", source=fuzzy_src),
+        comparison_row("fuzzy heave velocity excursion", ctx.paper("~1"), ctrls["Fuzzy"]["max_abs_heave_velocity"],
+                       f"max |w| with the {spd:g} m/s current", "m/s", source=fuzzy_src),
     ]
-    sat_txt = ", ".join(f"{k} {e['saturated_samples']}" for k, e in extra.items())
+    if ctx.paper_vehicle:
+        fz = 100 * reach["Fuzzy"]
+        out.verdicts.append(verdict_row(
+            "fuzzy control leaves about 50 % steady-state error", "~50 %", f"{fz:.0f} %",
+            "reproduced" if 35 <= fz <= 65 else ("partly" if 20 <= fz <= 80 else "not reproduced"),
+            "the fuzzy PD has no integral action: the current's drag is held by a standing error", fuzzy_src))
+    sat_txt = ", ".join(f"{k} {100 * c['saturated_fraction']:.0f} %" for k, c in ctrls.items())
     from rovlab.model.current import current_velocity_ned
 
     vc = current_velocity_ned(*sc.current)
@@ -388,7 +514,13 @@ def table1(ctx: StudyContext) -> StageOutput:
                 f"and {np.degrees(b):.0f} deg sideslip (rovlab simulate --scenario current; {sc.duration:g} s)"
                 + (".  The paper's current speed is not printed." if ctx.paper_vehicle else ".")
                 + f"  At the start heading the current's drag is {drag[0]:.3g} / {drag[1]:.3g} / {drag[2]:.3g} N in "
-                f"surge / sway / heave; saturated samples of {int(round(sc.duration / 0.01))}: {sat_txt}.  Gains: "
+                f"surge / sway / heave; saturated samples: {sat_txt}.  Ranked by each norm the paper names "
+                "(sums over the six velocities): "
+                + "; ".join(f"{NORM_WORDS[k]} {' < '.join(t1['ranking'][k])}" for k in NORMS)
+                + (f".  Paper 000's claim: {TABLE1_CLAIM.lower()}; rovlab: MPC "
+                   + " and ".join(f"{verdict[k]['mpc_rank']} of {len(ctrls)} by the {NORM_WORDS[k]}" for k in NORMS)
+                   if ctx.paper_vehicle else "")
+                + ".  Gains: "
                 + ("the RRC ROV II study's." if ctx.paper_vehicle else
                    "the design rules' with paper 000's structures (fuzzy PD and boundary-layer SMC without "
                    "integral action)."))
@@ -413,19 +545,20 @@ def robust(ctx: StudyContext) -> StageOutput:
         out.figures.append((stem, cap))
     lim = d["robust_limit_speed"]
     out.comparisons += [
-        comparison_row("current speed up to which the loop stays robustly stable", ctx.paper("~3"), lim,
-                       d["robust_limit_explanation"] or "", "m/s"),
         comparison_row("nominal stability at hover", ctx.paper("stable (all poles in the LHP, Fig. 13)"),
                        d["nominal_stable"],
-                       "closed-loop poles of the vehicle's hover plant with the unconstrained MPC (LTI form)"),
+                       "closed-loop poles of the vehicle's hover plant with the unconstrained MPC (LTI form)",
+                       source='paper 000 sec "Robust performance analysis", Fig. 13'),
         comparison_row("robust stability peak ||W_I T_I||", ctx.paper("< 1"), d["rs_peak"],
                        "multiplicative input uncertainty 20 % -> 200 %"
-                       + (" (weights not printed)" if ctx.paper_vehicle else "")),
+                       + (" (weights not printed)" if ctx.paper_vehicle else ""),
+                       source='paper 000 sec "Robust performance analysis", Figs 10-12'),
         comparison_row("robust performance mu peak", ctx.paper("< 1"), d["mu_peak"],
                        "structured singular value upper bound (SLICOT AB13MD) over the frequency grid"
                        + ("; with rovlab's weights (the paper's are lost) and the MPC scaled at the "
                           f"paper's {OMEGA0:g} rad/s; see the next row for the scaling frequency's part"
-                          if ctx.paper_vehicle else "")),
+                          if ctx.paper_vehicle else ""),
+                       source='paper 000 sec "Robust performance analysis", Fig. 12'),
     ]
     # the design scaling's frequency moves the MPC and with it mu (rovlab scaled paper 000's MPC at
     # paper 001's 2 rad/s before each study's frequency got one home)
@@ -436,16 +569,69 @@ def robust(ctx: StudyContext) -> StageOutput:
         out.comparisons.append(comparison_row(
             f"robust performance mu peak, MPC scaled at {PAPER001_OMEGA0:g} rad/s instead", ctx.paper("< 1"),
             alt["rp_peak"], f"the same MPC tuning and weights on the plant Edmunds-scaled at {PAPER001_OMEGA0:g} "
-            f"rad/s (paper 001's frequency): robust stability peak {alt['rs_peak']:.3g}"))
+            f"rad/s (paper 001's frequency): robust stability peak {alt['rs_peak']:.3g}",
+            source='paper 000 sec "Robust performance analysis", Fig. 12'))
     except DesignError as exc:
         out.comparisons.append(comparison_row(
             f"robust performance mu peak, MPC scaled at {PAPER001_OMEGA0:g} rad/s instead", ctx.paper("< 1"),
-            "failed", str(exc)))
+            "failed", str(exc), source='paper 000 sec "Robust performance analysis", Fig. 12'))
+    if ctx.paper_vehicle:
+        out.verdicts.append(verdict_row(
+            "the MPC loop is robustly stable and performs robustly at hover (mu < 1)", "< 1",
+            f"mu {d['mu_peak']:.3g}, RS peak {d['rs_peak']:.3g}",
+            "reproduced" if d["mu_peak"] < 1 else ("partly" if d["rs_peak"] < 1 else "not reproduced"),
+            f"robust stability holds (peak {d['rs_peak']:.3g}); robust performance "
+            + ("holds" if d["mu_peak"] < 1 else "misses 1 with rovlab's weights (the paper's are lost)")
+            + f" at the paper's {OMEGA0:g} rad/s scaling", 'paper 000 sec "Robust performance analysis", Figs 10-13'))
+    # the two current limits: the loop's (stability) and the vehicle's (station keeping), and how
+    # the reconstructed thruster heights move them
+    from rovlab.studies.robust import GEOMETRY_STEP, current_limits, geometry_sensitivity
+
+    mp = study_parameters(ctx.vehicle, "mpc-velocity", OMEGA0)
+    lims = current_limits(ctx.vehicle, params=mp, quick=ctx.quick)
+    if ctx.paper_vehicle:
+        lims["geometry"] = geometry_sensitivity(ctx.vehicle, params=mp, quick=ctx.quick)
+    out.results["current_limits"] = lims
+    st, sk = lims["stability"], lims["station_keeping"]
+    cur_src = 'paper 000 sec "Robust analysis on ROV subjected to underwater current", Fig. 14'
+    geo = {}
+    for g in lims.get("geometry", []):
+        geo.setdefault(g["group"], {})[g["dz"]] = g
+
+    def moves(key):
+        return "; ".join(f"{grp} thrusters ({', '.join(rows[-GEOMETRY_STEP]['thrusters'])}) {GEOMETRY_STEP:g} m up / down: "
+                         f"{rows[-GEOMETRY_STEP][key]:.3g} / {rows[GEOMETRY_STEP][key]:.3g} m/s"
+                         for grp, rows in geo.items())
+
+    out.comparisons += [
+        comparison_row("current limit of the loop (stability)", ctx.paper("~3"), st["speed"],
+                       (st["explanation"] or "") + (f".  Reconstructed geometry: {moves('stability')}" if geo else ""),
+                       "m/s", source=cur_src),
+        comparison_row(f"current limit of the vehicle (station keeping) at heading {sk['heading_deg']:g} deg", None,
+                       sk["speed"], (sk["cause"] or "holds at every speed searched")
+                       + (f".  Reconstructed geometry: {moves('station_keeping')}" if geo else ""), "m/s"),
+        comparison_row("current limit of the vehicle (station keeping) at its best heading", None,
+                       sk["best_heading_speed"], f"heading {sk['best_heading_deg']:.0f} deg of 72 tried; "
+                       + (sk["best_heading_cause"] or "") + (f".  Reconstructed geometry: {moves('best_heading')}"
+                                                             if geo else ""), "m/s"),
+    ]
+    if ctx.paper_vehicle:
+        lo_hi = [sorted((rows[GEOMETRY_STEP]["stability"], rows[-GEOMETRY_STEP]["stability"])) + [grp]
+                 for grp, rows in geo.items()]
+        span = ", ".join(f"{a:.2g}-{b:.2g} m/s with the {grp} thrusters' reconstructed height +/-{GEOMETRY_STEP:g} m"
+                         for a, b, grp in lo_hi if b - a > 1e-3) or "unmoved by the reconstructed thruster heights"
+        out.verdicts.append(verdict_row(
+            "the decentralized MPC stays robustly stable in currents up to about 3 m/s", "~3 m/s",
+            f"{st['speed']:.3g} m/s (stability), {sk['speed']:.3g} m/s (thrust)", "refuted",
+            f"the hover-designed loop loses stability at {st['speed']:.3g} m/s, where a transmission zero of the "
+            f"current-linearised plant crosses s = 0 ({span}); before that the thrusters cannot hold station "
+            f"above {sk['speed']:.2g} m/s ({sk['best_heading_speed']:.2g} m/s at the best heading), so no controller "
+            "reaches 3 m/s", cur_src))
     finite = [c["speed"] for c in d["current_sweep"] if c["stable"]]
     out.comparisons.append(comparison_row(
         "Fig. 14: speeds with a finite H-infinity norm", ctx.paper("1-10 m/s (norm rising after 3)"), str(finite),
         "above the robust limit the loop is unstable, so its H-infinity norm is infinite (null in "
-        "results.json; the peak gain is kept as linf_norm)"))
+        "results.json; the peak gain is kept as linf_norm)", source=cur_src))
     kind = "thrust" if study.plant.input_labels[0].endswith("_cmd") else "commanded-force"
     out.text = (f"Unconstrained decentralized MPC in LTI form (states: observer estimate and command) "
                 f"on the hover {kind} plant ({', '.join(study.plant.output_labels)}), Edmunds at {OMEGA0:g} rad/s; "
@@ -466,6 +652,10 @@ MPC_FACTORS = {"p": (0.5, 0.75, 1.0, 1.5, 2.0), "Tp": (1 / 3, 2 / 3, 1.0, 5 / 3,
 #: alpha as multiples of p / 2 (0, 0.5, 1, 2 on the RRC ROV II, whose p is 2)
 MPC_ALPHA = (0.0, 0.5, 1.0, 2.0)
 MPC_N = (2, 3, 4, 6, 8)
+#: paper 000 sec "Conclusion": "quite sensitive to some control parameters" (Figs 19-22 give curves only)
+SENS_SOURCE = 'paper 000 sec "Conclusion", Figs 19-22'
+#: a one-at-a-time sweep "sensitive" when its two-norm's max / min is at least this
+SENSITIVE = 1.5
 GAIN_FACTORS = (0.5, 0.75, 1.0, 1.5, 2.0)
 #: the MPC is swept as paper 000 runs it, as a velocity controller (`mpc-velocity`, set point
 #: `velocity_setpoint`); the others on the station-keeping step.  Both under the `current` preset.
@@ -607,11 +797,19 @@ def gain_sweeps(ctx: StudyContext) -> StageOutput:
         rate = ", ".join(f"{x:.3g}" for x in np.atleast_1d(eff.get("dumax", [])))
         amp = ", ".join(f"{x:.3g}" for x in np.atleast_1d(eff.get("umax", [])))
         out.comparisons.insert(0, comparison_row(
-            "MPC sensitivity to its parameters", ctx.paper("quite sensitive to some control parameters (conclusion)"),
+            "MPC sensitivity to its parameters", ctx.paper("quite sensitive to some control parameters"),
             f"largest max/min ratio {spread[worst]:.3g} ({worst})",
-            f"with the rate bound active the velocity step is shaped by the constraints (rate {rate}, amplitude "
-            f"{amp}) more than by the tuning; without them p and N move the closed-loop poles (see the "
-            "Laguerre MPC tests)"))
+            f"the paper's conclusion does not say which parameters; rovlab measures each: with the rate bound "
+            f"active the velocity step is shaped by the constraints (rate {rate}, amplitude {amp}) more than by "
+            "the tuning", source=SENS_SOURCE))
+        if ctx.paper_vehicle:
+            ok = spread[worst] >= SENSITIVE
+            out.verdicts.append(verdict_row(
+                "the decentralized MPC is quite sensitive to some of its parameters", "quite sensitive (no values)",
+                f"two-norm max/min {spread[worst]:.3g} over the {worst} sweep",
+                "reproduced" if ok else "not reproduced",
+                f"read as 'sensitive' when one parameter's sweep moves the two-norm by a factor >= {SENSITIVE:g}; "
+                + ", ".join(f"{k} {x:.3g}" for k, x in sorted(spread.items(), key=lambda kv: -kv[1])), SENS_SOURCE))
     sp = velocity_setpoint(ctx.vehicle)
     out.text = (f"One parameter at a time under the `current` scenario ({duration:g} s), the others at their "
                 "base values (" + ("the RRC ROV II study's" if ctx.paper_vehicle else "the design rules'")

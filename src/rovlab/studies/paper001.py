@@ -17,7 +17,7 @@ import numpy as np
 
 from rovlab.signals import ETA_NAMES, NU_NAMES
 from rovlab.studies.parameters import PAPER001_OMEGA0, coupling_analysis, study_parameters
-from rovlab.studies.stage import Stage, StageOutput, StudyContext, comparison_row, stage_figure
+from rovlab.studies.stage import Stage, StageOutput, StudyContext, comparison_row, stage_figure, verdict_row
 
 #: paper 001 Table 2 (standard deviation of position; signs of the print are extraction artefacts)
 PAPER_TABLE2 = {
@@ -25,6 +25,8 @@ PAPER_TABLE2 = {
     "PD-LQG/LTR": dict(zip(ETA_NAMES, (0.0332, 0.4394, 0.0880, 0.0690, 0.0108, 0.050))),
     "PD": dict(zip(ETA_NAMES, (0.0456, 1.2076, 1.0409, 0.0113, 0.0015, 0.009))),
 }
+#: where paper 001 prints the added mass it compares strip theory with
+AM_SOURCE = "paper 001 sec 3.2 a, eq 18 and Table 1"
 #: rovlab controller behind each Table 2 row
 TABLE2_CONTROLLERS = {"PD-Hinf": "pd-hinf", "PD-LQG/LTR": "pd-lqg-ltr", "PD": "pd"}
 #: paper 001 Fig. 13 axis labels: Edmunds order at 2 rad/s
@@ -55,7 +57,9 @@ def added_mass(ctx: StudyContext) -> StageOutput:
                            tables={"added_mass": [{"coefficient": n, **am[n]} for n in names]},
                            comparisons=[comparison_row(n, am[n]["paper"], am[n]["rovlab"],
                                                        f"the vehicle file gives M_A ({spec.added_mass.model}); "
-                                                       "no components to apply strip theory to") for n in names],
+                                                       "no components to apply strip theory to",
+                                                       source=AM_SOURCE if am[n]["paper"] is not None else "")
+                                        for n in names],
                            text=f"{ctx.vehicle.name}: the vehicle file gives the added mass directly "
                                 f"({spec.added_mass.model}), so there is no strip-theory estimate to compare.")
     res = strip_theory_added_mass(comps, rho=spec.environment.water_density,
@@ -65,7 +69,8 @@ def added_mass(ctx: StudyContext) -> StageOutput:
         rows = paper_comparison(res)
         am = {r["coefficient"]: {"paper": r["paper"], "rovlab": r["rovlab"]} for r in rows}
         table = [{k: r[k] for k in ("coefficient", "paper", "rovlab", "difference_percent", "reason")} for r in rows]
-        comps_rows = [comparison_row(r["coefficient"], r["paper"], r["rovlab"], r["reason"]) for r in rows]
+        comps_rows = [comparison_row(r["coefficient"], r["paper"], r["rovlab"], r["reason"], source=AM_SOURCE)
+                      for r in rows]
     else:
         am = {n: {"paper": None, "rovlab": float(res.M_A[i, i])} for i, n in enumerate(names)}
         table = [{"coefficient": n, "strip_theory": float(res.M_A[i, i]), "used_in_model": used[n]}
@@ -75,6 +80,16 @@ def added_mass(ctx: StudyContext) -> StageOutput:
                                      f"{used[n]:.4g} ({spec.added_mass.model})") for i, n in enumerate(names)]
     out = StageOutput({"added_mass": am, "about": res.about, "used_in_model": used}, tables={"added_mass": table})
     out.comparisons = comps_rows
+    if ctx.paper_vehicle:
+        diffs = {r["coefficient"]: r["difference_percent"] for r in rows}
+        close = [k for k, d in diffs.items() if d is not None and abs(d) <= 15.0]
+        out.verdicts.append(verdict_row(
+            "strip theory over the components of Table 1 gives the printed added mass", "diagonal of eq 18",
+            f"{len(close)} of {len(diffs)} within 15 %",
+            "reproduced" if len(close) == len(diffs) else ("partly" if len(close) >= len(diffs) // 2 else "not reproduced"),
+            "; ".join(f"{k} {d:+.0f} %" for k, d in diffs.items() if d is not None)
+            + " (the components' positions and axes are reconstructed; X_udot's print is garbled, K_pdot tiny)",
+            AM_SOURCE))
     out.text = ("Strip theory (eq 18) over the vehicle file's cylinders, 2-D coefficient 1, "
                 f"about each {res.about.replace('_', ' ')}.  The simulation uses the vehicle file's "
                 f"added-mass model ({spec.added_mass.model}).")
@@ -98,7 +113,9 @@ def drag(ctx: StudyContext) -> StageOutput:
     out.comparisons = [comparison_row(r["coefficient"], r["paper"], r["linear_used"],
                                       "printed value used as the linear term, as the paper's eq 50 does"
                                       if same else f"the vehicle file's linear damping (quadratic "
-                                      f"{r['quadratic_used']:.4g})") for r in rows]
+                                      f"{r['quadratic_used']:.4g})",
+                                      source="paper 001 sec 3.2 c, eq 27" if r["paper"] is not None else "")
+                       for r in rows]
     nq = int(np.sum(quad > 0))
     if ctx.paper_vehicle:
         out.text = ("The print gives N s^2/m^2 (quadratic units) but the model of eq 50 uses them as "
@@ -140,14 +157,16 @@ def thrusters(ctx: StudyContext) -> StageOutput:
             paper = None
             why = (f"{name0}: gain {tm.gain:g} x g_T({V:g} V) = {g:.4g} x {fmax:g} N x {V:g}/{tm.operating_voltage:g} V "
                    f"(the file's table), time constant {tm.time_constant:g} s")
-        out.comparisons.append(comparison_row(f"steady thrust at {V:g} V, first order", paper, fo, why, "N"))
+        src = "paper 001 sec 3.3, eq 39" if paper is not None else ""
+        out.comparisons.append(comparison_row(f"steady thrust at {V:g} V, first order", paper, fo, why, "N",
+                                              source=src))
         if resp.dc_motor is not None:
             dc = resp.steady["dc_motor"][k]
             out.comparisons.append(comparison_row(
                 f"steady thrust at {V:g} V, DC motor", paper, dc,
                 "motor constants from the vehicle file"
                 + (" (not printed: J_m, K_m, R_m, K_v chosen to match eq 39 at 40 V and tau = 0.2 s; away from "
-                   "40 V the motor model follows its own curve)" if ctx.paper_vehicle else ""), "N"))
+                   "40 V the motor model follows its own curve)" if ctx.paper_vehicle else ""), "N", source=src))
     out.text = (("The paper compares its first-order approximation with tank data that are not in the text; "
                  "rovlab compares its two thruster models." if ctx.paper_vehicle else
                  f"{ctx.vehicle.name}: one thruster ({name0}) driven at {volts_txt} V from rest")
@@ -180,8 +199,18 @@ def tether(ctx: StudyContext) -> StageOutput:
         f"the two end forces of a hanging cable carry its whole weight ({wl:.0f} N); with the ROV at "
         f"{td.rov_depth:g} m of a {t.length:g} m cable the ROV's end takes {100 * share:.0f} % of it, nearly "
         "independent of the drift"
-        + (".  'Over 300 N' needs the ROV deeper than the cable's sag (depth not printed; 100 m assumed)"
-           if ctx.paper_vehicle else ""), "N"))
+        + (f".  A slack cable's ROV end takes about W_c (L - h) / 2, below W_c L = {wl:.0f} N at any depth and "
+           "less the deeper the ROV (depth not printed; 100 m assumed); only the boat end, holding the rest "
+           "and the horizontal pull, can exceed it.  The paper's bias C_z = 300 N (eq 41-42) is the whole "
+           "cable's weight, the force of a cable hanging entirely from one end" if ctx.paper_vehicle else ""),
+        "N", source="paper 001 sec 3.4, text after eq 42"))
+    if ctx.paper_vehicle:
+        out.verdicts.append(verdict_row(
+            "the tether's vertical force on the ROV rises to over 300 N at 20 m boat drift", "> 300 N",
+            f"{d['fz_at_20m_drift']:.0f} N", "not reproduced",
+            f"the printed cable (300 m, 1 N/m) weighs {wl:.0f} N in all; a slack cable's ROV end takes about "
+            "W_c (L - h) / 2 (100 N at the assumed 100 m) at any drift up to 20 m; the paper's bias of 300 N is the "
+            "whole cable's weight", "paper 001 sec 3.4, text after eq 42"))
     out.comparisons.append(comparison_row("cubic fit, largest error", None, d["max_fit_error"],
                                 "eq 41-42 fitted to the solver over 0-20 m drift", "N"))
     return out
@@ -253,20 +282,34 @@ def coupling(ctx: StudyContext) -> StageOutput:
                      f"{' and '.join((str(len(b)) for b in blocks))} as paper 001 uses two")
     out.comparisons += [
         comparison_row("Edmunds output order", ctx.paper(" ".join(PAPER_EDMUNDS["output_order"])), " ".join(outs),
-                       order_why),
+                       order_why, source="paper 001 sec 5, text after eq 54 and Fig. 13"),
         comparison_row("Edmunds input order", ctx.paper(" ".join(PAPER_EDMUNDS["input_order"])), " ".join(ins),
                        "inputs follow the pairing of the outputs"
                        + (f"; tied (proportional) columns {', '.join(ties)} make those pairings a tie, broken "
-                          "toward the original order" if ties else "")),
+                          "toward the original order" if ties else ""),
+                       source="paper 001 sec 5, text after eq 54"),
         comparison_row("block off-diagonal gain before", ctx.paper("~1e-3"), before,
-                       "largest over the grid" + ("; the paper's axis reads about 1e-3" if ctx.paper_vehicle else "")),
+                       "largest over the grid" + ("; the paper's axis reads about 1e-3" if ctx.paper_vehicle else ""),
+                       source="paper 001 sec 5, Fig. 14"),
         comparison_row("block off-diagonal gain after", ctx.paper("~1e-16"), after,
                        (f"the residual comes from the products of inertia {', '.join(products)}"
                         + ("; with the paper's diagonal-inertia approximation it is round-off" if ctx.paper_vehicle
                            else "")) if products else
                        "no products of inertia: what is left couples the blocks through the restoring terms "
-                       "or the thrusters"),
+                       "or the thrusters", source="paper 001 sec 5, Fig. 14"),
     ]
+    if ctx.paper_vehicle:
+        out.verdicts.append(verdict_row(
+            "Edmunds scaling at 2 rad/s pairs the outputs into two blocks {p, v, q} | {u, r, w}",
+            " ".join(PAPER_EDMUNDS["output_order"]), " ".join(outs),
+            "reproduced" if same_blocks else ("partly" if swapped else "not reproduced"),
+            order_why, "paper 001 sec 5, text after eq 54 and Fig. 13"))
+        if after is not None:
+            out.verdicts.append(verdict_row(
+                "after scaling the blocks are decoupled (off-diagonal block gain ~1e-16, Fig. 14)", "~1e-16",
+                f"{after:.2g}", "reproduced" if after < 1e-10 else "partly",
+                "round-off" if after < 1e-10 else f"the residual comes from the products of inertia {', '.join(products)}",
+                "paper 001 sec 5, Fig. 14"))
     out.text = (f"{plant_why[0].upper() + plant_why[1:]}, rank {d['rank']} of {an.n}, "
                 f"{len(an.omega)} frequencies, Edmunds at {PAPER001_OMEGA0:g} rad/s.")
     return out
@@ -353,17 +396,18 @@ def hinf_design(ctx: StudyContext) -> StageOutput:
         comparison_row("controller order (full)", ctx.paper(54), int(d.order_),
                        f"rovlab designs on the square channel of the controlled DOFs ({ins} -> {chan}{lag}; "
                        "positions removed as unobservable)"
-                       + (" instead of the 6 x 6 tau_c plant, so the weights and the plant have fewer states"
-                          if ctx.paper_vehicle else "")),
+                       + ("; the paper does not say on which plant its order-54 controller was designed"
+                          if ctx.paper_vehicle else ""), source="paper 001 sec 7, text before Fig. 16"),
         comparison_row("controller order (reduced)", ctx.paper(20), order_kept,
-                       "balanced truncation; the reduced loop is checked stable"),
+                       "balanced truncation (the paper: modal truncation); the reduced loop is checked stable",
+                       source="paper 001 sec 7, text before Fig. 16"),
         comparison_row("closed-loop H-infinity norm", ctx.paper("< 1 (gamma not printed)"), float(d.closed_loop_hinf_norm_),
-                       "||F_l(P, K)||_inf recomputed with AB13DD, <= gamma"),
+                       "||F_l(P, K)||_inf recomputed with AB13DD, <= gamma", source="paper 001 sec 7, eq 57-63"),
         comparison_row("robust stability ||W_delta K S||_inf", ctx.paper("< 1 (below 0 dB)"),
                        float(d.robust_stability_margin_),
                        f"additive uncertainty weight: gain 0.1, low pass at "
                        f"{vd.parameters().get('weight_options', {}).get('wdelta_corner', 10.0):g} rad/s"
-                       + (" (not printed)" if ctx.paper_vehicle else "")),
+                       + (" (not printed)" if ctx.paper_vehicle else ""), source="paper 001 sec 7, S and KS plots"),
     ]
     for o in orders:
         if o in modal and o in bal:
@@ -372,6 +416,19 @@ def hinf_design(ctx: StudyContext) -> StageOutput:
                 f"{bal[o]['k_error_inf']:.3g} vs {modal[o]['k_error_inf']:.3g}",
                 "the paper chose modal truncation; rovlab measures both (balanced truncation has the "
                 "2 sum(HSV) error bound)"))
+    if ctx.paper_vehicle:
+        src7 = "paper 001 sec 7, text before Fig. 16"
+        out.verdicts += [
+            verdict_row("the H-infinity inner loop meets its mixed-sensitivity bound (gamma < 1)", "< 1",
+                        f"gamma {d.gamma_:.3g}, closed loop {d.closed_loop_hinf_norm_:.3g}",
+                        "reproduced" if d.closed_loop_hinf_norm_ < 1 else "not reproduced",
+                        "closed-loop norm recomputed with AB13DD; rovlab's weights (paper 001's W1 read literally is "
+                        "degenerate)", "paper 001 sec 7, eq 57-63"),
+            verdict_row("the controller's order is reduced from 54 to 20", "54 -> 20",
+                        f"{int(d.order_)} -> {order_kept}", "partly",
+                        "rovlab's plant is the four controlled channels with the thruster lags (the paper's plant and "
+                        "weights are not fully given), so the full order differs; 20 is kept by balanced truncation",
+                        src7)]
     wo = vd.parameters().get("weight_options", {})
     out.text = ("Mixed sensitivity with textbook weights (paper 001's W1 read literally as a high "
                 "pass on S gives a degenerate problem: see `HinfMixedSensitivityDesign`), bandwidth "
@@ -382,104 +439,286 @@ def hinf_design(ctx: StudyContext) -> StageOutput:
 
 
 # ------------------------------------------------------------------------------ Table 2
-def table2(ctx: StudyContext) -> StageOutput:
-    """PD-H-infinity vs PD-LQG/LTR vs PD under tether drift and model error (Fig. 17, Table 2)."""
-    from rovlab.plot._figure import subplots
+#: the readings of Table 2's unstated values examined (`table2_readings`); "feasible" is the one
+#: the report's Table 2 uses, "literal" is kept beside it
+TABLE2_READINGS = ("literal", "feasible", "deeper")
+#: a reading is feasible when the static tether pull takes at most this share of the thrust
+TABLE2_FEASIBLE_SHARE = 0.5
 
+
+def vertical_thrust_capacity(vehicle, down: bool = False) -> float:
+    """Largest upward (``down``: downward) force (N) the thrusters can deliver in steady state
+    (z down: upward is -Z)."""
+    al = vehicle.allocation
+    gain = 1.0 if vehicle.thruster_model == "static" else float(vehicle.params.tp[0, 1])
+    Tz = np.asarray(al.T)[2] * (1.0 if down else -1.0)
+    return gain * float(np.sum(np.maximum(Tz * al.f_max, Tz * al.f_min)))
+
+
+def table2_readings(vehicle) -> dict:
+    """The readings of paper 001 sec 8's unstated values under which Table 2 is run or judged.
+
+    The print gives the cable (sec 3.4: 300 m, W_c = 1 N/m, d = 0.014 m, 662.2 kg/m^3) but not
+    the ROV's depth, nor how the vehicle carries the tether's static load.  A slack cable
+    hanging between the boat and the ROV puts the weight of the arm below the ROV on it: about
+    W_c (L - h) / 2 at depth h (100 N at the assumed 100 m, more than the 96 N the RRC ROV II's
+    inclined pair lifts), so the literal reading asks the impossible.  Each reading is
+    returned with its vehicle file changes, the static pull and the thrust that opposes it, and
+    why it is plausible:
+
+    - ``literal``: the file as shipped (W_c wet, ROV at its ``tether.rov_depth``, neutral).
+    - ``feasible``: the vehicle trimmed for its tether's static load (buoyancy raised by the
+      pull at zero drift), so that the drift's change of force is the disturbance: how a
+      tethered ROV is operated, and what the paper's "disturbance" (sec 3.4, "due to the change
+      in boat's position") and its controllers' station keeping (Fig. 17, Table 2) imply.
+    - ``deeper``: the ROV at the depth where the slack cable's pull takes `TABLE2_FEASIBLE_SHARE`
+      of the lift (the depth is not printed; paper 000 sec 2 quotes 100 m as the vehicle's
+      "current operating depth", so this one goes beyond it).
+    - ``cable_in_air`` (statics only, not simulated): W_c = 1.00 N/m is exactly the cable's
+      weight in *air* (662.2 kg/m^3 x g x pi 0.014^2 / 4); in sea water it floats, so the cable
+      rises from the ROV to the surface and pulls it up by |w_wet| h.  rovlab's catenary
+      (eq 40, Sagatun's method) needs a sinking cable, so this reading gets its static figure
+      only.
+    """
+    t = vehicle.spec.tether
+    if t is None:
+        return _judged({"literal": {"changes": {}, "why": "the vehicle file has no tether", "pull_z": 0.0,
+                                    "capacity": vertical_thrust_capacity(vehicle)}})
+    from rovlab.sim.tether import with_tether
+
+    up, down = vertical_thrust_capacity(vehicle), vertical_thrust_capacity(vehicle, down=True)
+    fz = float(with_tether(vehicle).tether_fit.force(0.0, 0.0)[2])   # + down on the ROV
+    W = float(vehicle.spec.weight)
+    from rovlab.studies.parameters import is_paper_vehicle
+
+    paper = is_paper_vehicle(vehicle)
+    out = {"literal": {"changes": {}, "pull_z": fz, "capacity": up if fz > 0 else down,
+                       "why": f"the file as it is: W_c = {t.weight_per_length:g} N/m in water, ROV at "
+                              f"{t.rov_depth:g} m" + (" (assumed), neutrally buoyant (paper 001 sec 3.2 d)" if paper else
+                                                      f", buoyancy {vehicle.spec.rigid_body.buoyancy:g} N")}}
+    B = float(vehicle.spec.rigid_body.buoyancy) + fz
+    trim = {"rigid_body.buoyancy": B}
+    if abs(B - W) > 0.1 * W:
+        trim["rigid_body.allow_buoyancy_mismatch"] = True
+    out["feasible"] = {"changes": trim, "pull_z": 0.0, "capacity": up,
+                       "why": f"the vehicle trimmed for its tether: buoyancy raised by the {fz:.1f} N static pull "
+                              "at zero drift, so the drift's change of force is the disturbance (how a tethered "
+                              "ROV is operated; paper 001 sec 3.4 calls the tether force a disturbance 'due to the "
+                              "change in boat's position', and its controllers hold station in Fig. 17)"}
+    # the slack cable's ROV-end pull is w (L - h) / 2: the depth where it is the feasible share
+    w = float(t.weight_per_length)
+    h = t.length - 2.0 * TABLE2_FEASIBLE_SHARE * up / w
+    if t.rov_depth < h < t.length:
+        h = float(np.ceil(h / 10.0) * 10.0)
+        out["deeper"] = {"changes": {"tether.rov_depth": h}, "pull_z": w * (t.length - h) / 2.0, "capacity": up,
+                         "why": f"the ROV at {h:g} m, where the slack cable's pull w (L - h) / 2 is at most "
+                                f"{100 * TABLE2_FEASIBLE_SHARE:g} % of the lift (the depth is not printed; beyond the "
+                                "100 m 'current operating depth' of paper 000 sec 2)"}
+    rho_c, g = float(t.density), float(vehicle.spec.environment.gravity)
+    area = np.pi * t.diameter ** 2 / 4.0
+    in_air = rho_c * g * area
+    wet = in_air - float(vehicle.spec.environment.water_density) * g * area
+    if abs(in_air - w) <= 0.02 * w and wet < 0:
+        out["cable_in_air"] = {"changes": {}, "pull_z": wet * t.rov_depth, "capacity": down, "simulated": False,
+                               "why": f"W_c = {w:g} N/m read as the weight in air ({rho_c:g} kg/m^3 x g x pi d^2 / 4 = "
+                                      f"{in_air:.3g} N/m): in water the cable floats ({wet:.3g} N/m) and lifts the ROV "
+                                      f"by about {abs(wet) * t.rov_depth:.0f} N at {t.rov_depth:g} m; not simulated "
+                                      "(rovlab's catenary needs a sinking cable)"}
+    return _judged(out)
+
+
+def _judged(readings: dict) -> dict:
+    """Each reading with the share of the opposing thrust its static pull takes, and feasible."""
+    for r in readings.values():
+        r.setdefault("simulated", True)
+        r["share"] = abs(r["pull_z"]) / r["capacity"] if r["capacity"] > 0 else (0.0 if r["pull_z"] == 0 else float("inf"))
+        r["feasible"] = r["share"] <= 1.0
+    return readings
+
+
+def table2_reading(vehicle, reading: str = "feasible", *, duration: float = 100.0, seed: int = 0,
+                   keep_results: bool = False) -> dict:
+    """Table 2's run (paper 001 sec 8) on one reading of its unstated values (`table2_readings`).
+
+    Returns
+    -------
+    dict : ``std_pose`` {label: {x..psi}} (the table), ``ranking`` (labels by the norm of the x,
+        y, z spreads, smallest first), ``saturated_fraction`` {label: share of the samples with a
+        thrust demand at its limit}, ``final_pose_error`` {label: {x..psi}}, ``stable``,
+        ``assumed`` (the reading: its changes, static pull, thrust, why) and, with
+        ``keep_results``, the SimResults under ``results`` (not JSON).
+    """
+    from rovlab.errors import InputError
     from rovlab.metrics.performance import performance_metrics
-    from rovlab.plot.results import plot_states
     from rovlab.presets import design_controller
     from rovlab.sim.scenario import Scenario
     from rovlab.sim.simulate import simulate
     from rovlab.sim.tether import with_tether
 
-    v = ctx.vehicle
+    readings = table2_readings(vehicle)
+    if reading not in readings:
+        raise InputError(f"Table 2 reading {reading!r}: this vehicle has {', '.join(readings)}")
+    rd = readings[reading]
+    if not rd["simulated"]:
+        raise InputError(f"Table 2 reading {reading!r} is statics only: {rd['why']}")
+    v = vehicle.with_fields(rd["changes"]) if rd["changes"] else vehicle
     has_tether = v.spec.tether is not None
     plant = (with_tether(v) if has_tether else v).perturbed(**TABLE2_UNCERTAINTY)
-    duration = 20.0 if ctx.quick else 100.0
     sc = Scenario(duration=duration, eta_ref=TABLE2_SETPOINT, x0=tuple(np.r_[np.zeros(6), TABLE2_SETPOINT]),
                   tether=has_tether, boat_drift=TABLE2_DRIFT, drift_time=20.0, noise_std=TABLE2_NOISE,
-                  seed=ctx.seed, name="paper001-table2")
-    out = StageOutput({})
-    table, metrics, results = {}, {}, {}
+                  seed=seed, name=f"paper001-table2-{reading}")
+    n = int(round(duration / sc.dt))
+    out = {"std_pose": {}, "saturated_fraction": {}, "final_pose_error": {}, "stable": {}, "metrics": {},
+           "assumed": {k: rd[k] for k in ("changes", "pull_z", "capacity", "share", "why")}}
+    results = {}
     for label, name in TABLE2_CONTROLLERS.items():
-        # designed on the nominal vehicle
+        # designed on the nominal vehicle of the reading; simulated on the perturbed one
         c = design_controller(v, name, params=study_parameters(v, name, PAPER001_OMEGA0), dt=0.01).controller
         r = simulate(plant, c, sc)
         m = performance_metrics(r, plant)
-        table[label] = m["std_pose"]
-        metrics[label] = {k: m[k] for k in ("stable", "saturated_samples", "final_position_error",
-                                            "max_abs_thrust", "constraint_violations")}
+        out["std_pose"][label] = m["std_pose"]
+        out["saturated_fraction"][label] = m["saturated_samples"] / n
+        err = r.groups["state"].values[-1, 6:12] - np.asarray(TABLE2_SETPOINT)
+        out["final_pose_error"][label] = dict(zip(ETA_NAMES, map(float, err)))
+        out["stable"][label] = bool(m["stable"])
+        out["metrics"][label] = {k: m[k] for k in ("stable", "saturated_samples", "final_position_error",
+                                                   "max_abs_thrust", "constraint_violations")}
         results[label] = r
-    r = results["PD-Hinf"]
-    stage_figure(ctx, plot_states(r, "eta", title="Fig. 17 (top): PD-H-infinity, position and attitude"),
-          "fig17_pd_hinf_pose", "Fig. 17 (top): positions under " + ("tether drift and " if has_tether else "")
-          + "model error, PD-H-infinity", out)
-    stage_figure(ctx, plot_states(r, "nu", title="Fig. 17 (bottom): PD-H-infinity, body velocities"),
-          "fig17_pd_hinf_velocity", "Fig. 17 (bottom): body velocities, PD-H-infinity", out)
-    fig, axes = subplots(2, 3, figsize=(12, 6), sharex=True)
-    for i, ax in enumerate(axes.ravel()):
-        for label, res in results.items():
-            ax.plot(res.time, res.groups["state"].values[:, 6 + i], label=label, lw=1)
-        ax.axhline(TABLE2_SETPOINT[i], color="k", ls=":", lw=0.8)
-        ax.set_title(ETA_NAMES[i], fontsize=9)
-        ax.set_xlabel("time (s)")
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
-    fig.suptitle("Table 2 run: pose of the three controllers", fontsize=10)
+    out["ranking"] = sorted(out["std_pose"], key=lambda k: np.linalg.norm([out["std_pose"][k][a] for a in "xyz"]))
+    if keep_results:
+        out["results"], out["plant"] = results, plant
+    return out
+
+
+def table2(ctx: StudyContext) -> StageOutput:
+    """PD-H-infinity vs PD-LQG/LTR vs PD under tether drift and model error (Fig. 17, Table 2),
+    on the feasible reading of the unstated values and, beside it, the literal one
+    (`table2_readings`)."""
+    from rovlab.plot._figure import subplots
+    from rovlab.plot.results import plot_states
+
+    v = ctx.vehicle
+    duration = 20.0 if ctx.quick else 100.0
+    readings = table2_readings(v)
+    runs = {k: table2_reading(v, k, duration=duration, seed=ctx.seed, keep_results=True)
+            for k, rd in readings.items() if rd["simulated"]}
+    shown = "feasible" if "feasible" in runs else "literal"
+    res = runs[shown]
+    has_tether = v.spec.tether is not None
+    out = StageOutput({})
+    r = res["results"]["PD-Hinf"]
+    what = ("tether drift and " if has_tether else "") + "model error"
+    stage_figure(ctx, plot_states(r, "eta", title=f"Fig. 17 (top): PD-H-infinity, position and attitude ({shown} reading)"),
+                 "fig17_pd_hinf_pose", f"Fig. 17 (top): positions under {what}, PD-H-infinity, {shown} reading", out)
+    stage_figure(ctx, plot_states(r, "nu", title=f"Fig. 17 (bottom): PD-H-infinity, body velocities ({shown} reading)"),
+                 "fig17_pd_hinf_velocity", f"Fig. 17 (bottom): body velocities, PD-H-infinity, {shown} reading", out)
+    rows = [k for k in ("feasible", "literal") if k in runs]
+    fig, axes = subplots(len(rows), 6, figsize=(16, 2.8 * len(rows)), sharex=True, squeeze=False)
+    for a, k in enumerate(rows):
+        for i in range(6):
+            ax = axes[a, i]
+            for label, rr in runs[k]["results"].items():
+                ax.plot(rr.time, rr.groups["state"].values[:, 6 + i], label=label, lw=1)
+            ax.axhline(TABLE2_SETPOINT[i], color="k", ls=":", lw=0.8)
+            ax.set_title(f"{ETA_NAMES[i]} ({'m' if i < 3 else 'rad'}), {k}", fontsize=8)
+            ax.grid(alpha=0.3)
+            if a == len(rows) - 1:
+                ax.set_xlabel("time (s)")
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle("Table 2 run: pose of the three controllers on each reading", fontsize=10)
     fig.tight_layout()
-    stage_figure(ctx, fig, "table2_pose_comparison", "The Table 2 run: pose under each controller", out)
+    stage_figure(ctx, fig, "table2_pose_comparison", "The Table 2 run: pose under each controller, "
+                 + " and ".join(f"{k} reading" for k in rows), out)
+    table = {k: {f: x[f] for f in ("std_pose", "saturated_fraction", "final_pose_error", "stable", "ranking",
+                                   "assumed", "metrics")} for k, x in runs.items()}
+    for k, rd in readings.items():
+        if not rd["simulated"]:
+            table[k] = {"simulated": False, "assumed": {f: rd[f] for f in ("changes", "pull_z", "capacity", "share",
+                                                                            "why")}}
+    table["reported"] = shown
+    if ctx.paper_vehicle:
+        table["paper"] = PAPER_TABLE2
+        table["paper_ranking"] = sorted(PAPER_TABLE2, key=lambda k: np.linalg.norm([PAPER_TABLE2[k][n] for n in "xyz"]))
     out.results = {"table2": table, "table2_run": {
         "setpoint": list(TABLE2_SETPOINT), "start": "at the set point", "duration": duration,
         "boat_drift": list(TABLE2_DRIFT), "drift_time": 20.0, "tether": has_tether,
-        "uncertainty": dict(TABLE2_UNCERTAINTY), "noise_std": list(TABLE2_NOISE), "metrics": metrics}}
-    out.tables = {"table2": [{"controller": k, **{n: table[k][n] for n in ETA_NAMES},
-                              **({f"paper_{n}": PAPER_TABLE2[k][n] for n in ETA_NAMES} if ctx.paper_vehicle else {})}
-                             for k in table]}
-    lift = vertical_thrust_capacity(v)
-    pull = plant.tether_fit.force(*TABLE2_DRIFT) if has_tether else np.zeros(3)
-    fh, fz = float(np.hypot(pull[0], pull[1])), float(pull[2])
-    sat = ", ".join(f"{k} {metrics[k]['saturated_samples']}" for k in metrics)
-    n_samples = int(round(duration / 0.01))
+        "uncertainty": dict(TABLE2_UNCERTAINTY), "noise_std": list(TABLE2_NOISE)}}
+    out.tables = {"table2": [{"reading": k, "controller": c, **{n: x["std_pose"][c][n] for n in ETA_NAMES},
+                              "saturated_fraction": x["saturated_fraction"][c],
+                              **({f"paper_{n}": PAPER_TABLE2[c][n] for n in ETA_NAMES} if ctx.paper_vehicle else {})}
+                             for k, x in runs.items() for c in x["std_pose"]]}
+    lit = runs.get("literal")
     zr, zp = roll_pitch_damping_ratios(v)
+    sat = {k: ", ".join(f"{c} {100 * f:.0f} %" for c, f in x["saturated_fraction"].items()) for k, x in runs.items()}
     if has_tether:
-        hor = (f"the horizontal tether pull at the full drift is {fh:.1f} N in rovlab's catenary, so the "
-               "{axis} spread is set by noise, the model error and the saturated thrusters; the paper's "
-               "tether evidently pulled harder")
-        if fz > lift:
-            vert = (f"the tether's {fz:.0f} N downward pull exceeds the {lift:.0f} N the thrusters can "
-                    f"lift: every controller loses depth slowly (saturated samples of {n_samples}: {sat})")
-        else:
-            vert = (f"the tether pulls {fz:.0f} N down, within the {lift:.0f} N the thrusters can lift "
-                    f"(saturated samples of {n_samples}: {sat})")
+        pull = with_fit = None
+        from rovlab.sim.tether import with_tether
+
+        with_fit = with_tether(v)
+        pull = with_fit.tether_fit.force(*TABLE2_DRIFT) - with_fit.tether_fit.force(0.0, 0.0)
+        hor = (f"the drift changes the tether's pull by {np.hypot(pull[0], pull[1]):.1f} N sideways and "
+               f"{abs(pull[2]):.2g} N vertically in rovlab's catenary, so the {{axis}} spread is set by noise, the "
+               "model error and that change; the paper's tether evidently pulled harder sideways")
+        vert = ("trimmed for the tether's static pull, the depth loop sees only its change with the drift"
+                if shown == "feasible" else "the depth spread comes from the tether's pull")
     else:
         hor = "no tether in the vehicle file: the {axis} spread comes from the model error and the noise"
-        vert = f"no tether: the depth spread comes from the model error and the noise (saturated samples: {sat})"
+        vert = "no tether: the depth spread comes from the model error and the noise"
     why = {"x": hor.format(axis="surge"), "y": hor.format(axis="sway"), "z": vert,
            "phi": ("roll is controlled by the thrusters; spread from noise and the loop" if 3 in v.channels.dofs else
                    f"roll is self-righting, damping ratio {zr:.2g} (linear damping over 2 sqrt(M44 W BG)); "
                    "its spread comes from noise and the thrusters' moments"),
            "theta": ("pitch is controlled by the thrusters; spread from noise and the loop" if 4 in v.channels.dofs else
-                     f"pitch is self-righting, damping ratio {zp:.2g}; its spread comes from noise and the "
-                     "tether's moment at the attachment" if has_tether else
                      f"pitch is self-righting, damping ratio {zp:.2g}; spread from noise"),
            "psi": "the yaw loop rejects the moments; spread from noise and coupling"}
-    for k in table:
+    src = "paper 001 sec 8, Table 2"
+    for c in res["std_pose"]:
         for n in ETA_NAMES:
-            out.comparisons.append(comparison_row(f"std {n}, {k}", ctx.paper(PAPER_TABLE2[k][n]), table[k][n], why[n],
-                                                  "m" if n in "xyz" else "rad"))
-    order_paper = sorted(PAPER_TABLE2, key=lambda k: np.linalg.norm([PAPER_TABLE2[k][n] for n in "xyz"]))
-    order_ours = sorted(table, key=lambda k: np.linalg.norm([table[k][n] for n in "xyz"]))
-    ranking = (f"Ranking by position spread (norm of x, y, z): paper table {' < '.join(order_paper)} (its text "
-               f"says PD-H-infinity has the smallest spread, which its own table contradicts in y), rovlab "
-               f"{' < '.join(order_ours)}.  The paper's PD-LQG/LTR and PD rows have negative entries, so its "
-               "numbers may be means." if ctx.paper_vehicle else
-               f"Ranking by position spread (norm of x, y, z): {' < '.join(order_ours)}.")
+            extra = f"; literal reading {lit['std_pose'][c][n]:.3g}" if lit is not None and shown != "literal" else ""
+            out.comparisons.append(comparison_row(f"std {n}, {c}", ctx.paper(PAPER_TABLE2[c][n]), res["std_pose"][c][n],
+                                                  why[n] + extra, "m" if n in "xyz" else "rad", source=src if ctx.paper_vehicle else ""))
+    for k, x in runs.items():
+        worst = max(x["saturated_fraction"].values())
+        out.comparisons.append(comparison_row(
+            f"{k} reading: largest share of saturated samples", None, worst,
+            f"{x['assumed']['why']}; static pull {x['assumed']['pull_z']:.3g} N of the {x['assumed']['capacity']:.3g} N "
+            f"the thrusters oppose it with ({100 * x['assumed']['share']:.0f} %); saturated: {sat[k]}"))
+    for k, rd in readings.items():
+        if not rd["simulated"]:
+            out.comparisons.append(comparison_row(f"{k} reading (statics)", None, f"{100 * rd['share']:.0f} % of the thrust",
+                                                  rd["why"]))
+    order_ours = {k: " < ".join(x["ranking"]) for k, x in runs.items()}
+    if ctx.paper_vehicle:
+        order_paper = " < ".join(table["paper_ranking"])
+        out.comparisons.append(comparison_row(
+            "ranking by position spread (norm of the x, y, z spreads)", ctx.paper(order_paper), order_ours[shown],
+            f"the paper's text says PD-H-infinity has the smallest spread (its own table contradicts it in y); "
+            + "; ".join(f"{k} reading {o}" for k, o in order_ours.items() if k != shown), source="paper 001 sec 8, Table 2"))
+        good = order_ours[shown].split(" < ")[0] == "PD-Hinf"
+        out.verdicts.append(verdict_row(
+            "PD-H-infinity holds the pose best under tether drift and parametric uncertainty",
+            "PD-Hinf smallest spread (sec 8 text; Table 2 contradicts it in y)", order_ours[shown],
+            "partly" if good else "not reproduced",
+            f"on the feasible reading (vehicle trimmed for the tether) the ranking is {order_ours[shown]}, at most "
+            f"{100 * max(res['saturated_fraction'].values()):.0f} % of the samples saturated; the x, y, z spreads are a "
+            f"median {_spread_ratio(res['std_pose']):.0f} times smaller than the paper's; the literal reading is infeasible "
+            f"(the tether pulls {readings['literal']['pull_z']:.0f} N down, the thrusters lift "
+            f"{readings['literal']['capacity']:.0f} N)" if has_tether else "no tether",
+            "paper 001 sec 8, Table 2"))
     structure = ("the RRC ROV II study's gains" if ctx.paper_vehicle else
                  "the design rules' gains with the paper's structures (PD without integral action, "
                  "LQG/LTR without)")
+    signs = ("  Paper 001's Table 2 prints negative standard deviations in the PD-LQG/LTR row (x, z, psi) and "
+             "the PD row (x): signs lost in the print, or means; rovlab compares magnitudes." if ctx.paper_vehicle else "")
+    lit_txt = ""
+    if lit is not None and shown != "literal":
+        lit_txt = (f"  Beside it, the literal reading ({readings['literal']['why']}): the tether's static pull is "
+                   f"{readings['literal']['pull_z']:.0f} N against {readings['literal']['capacity']:.0f} N of thrust "
+                   f"({100 * readings['literal']['share']:.0f} %), saturated samples {sat['literal']}, ranking "
+                   f"{order_ours['literal']}: it ranks how fast each controller loses depth, not how it rejects the "
+                   "disturbance.")
     out.text = (
-        f"Run (the print leaves these open; all assumed): set point {list(TABLE2_SETPOINT)} (the garbled "
+        f"Run (paper 001 sec 8 leaves these open; all assumed): set point {list(TABLE2_SETPOINT)} (the garbled "
         "'[ ]T0015.000' read as z = 1.5 m), the vehicle starting there, so the standard deviation "
         "measures regulation; "
         + (f"the boat drifting {TABLE2_DRIFT[0]:g} m in x and {TABLE2_DRIFT[1]:g} m in y over 20 s; "
@@ -487,16 +726,16 @@ def table2(ctx: StudyContext) -> StageOutput:
         + f"the simulated vehicle with added mass x{TABLE2_UNCERTAINTY['added_mass']} and damping "
         f"x{TABLE2_UNCERTAINTY['damping']} (controllers designed on the nominal one, {structure}); seeded "
         f"measurement noise (0.002 m/s and rad/s on nu; 0.005 m and 0.002 rad on eta); {duration:g} s.  "
-        + ranking)
+        f"The table is the {shown} reading ({res['assumed']['why']}): saturated samples {sat[shown]}, ranking "
+        f"{order_ours[shown]}." + lit_txt + signs)
     return out
 
 
-def vertical_thrust_capacity(vehicle) -> float:
-    """Largest upward force (N) the thrusters can deliver in steady state (-Z, z down)."""
-    al = vehicle.allocation
-    gain = 1.0 if vehicle.thruster_model == "static" else float(vehicle.params.tp[0, 1])
-    Tz = np.asarray(al.T)[2]
-    return gain * float(np.sum(np.maximum(-Tz * al.f_max, -Tz * al.f_min)))
+def _spread_ratio(std_pose) -> float:
+    """Median of the paper's Table 2 x, y, z spreads over rovlab's (paper 001 sec 8)."""
+    r = [abs(PAPER_TABLE2[c][n]) / std_pose[c][n] for c in std_pose if c in PAPER_TABLE2 for n in "xyz"
+         if std_pose[c][n] > 0]
+    return float(np.median(r)) if r else float("nan")
 
 
 def roll_pitch_damping_ratios(vehicle) -> tuple:

@@ -1035,3 +1035,89 @@ def hover_robustness(vehicle, *, dt: float = 0.01, W_I=None, W_P=None, omega=Non
     W_I = input_uncertainty_weight(n=n) if W_I is None else W_I
     W_P = performance_weight(n=n) if W_P is None else W_P
     return robust_analysis(G, K_lti, W_I, W_P, omega, uncertainty=uncertainty), K_lti, plant, W_I, W_P
+
+
+# ---------------------------------------------------------------------------------------------
+# the two current limits
+# ---------------------------------------------------------------------------------------------
+
+def current_limits(vehicle, *, params: dict | None = None, quick: bool = False,
+                   attack_deg: float = 45.0, sideslip_deg: float = 45.0, heading: float = 0.0,
+                   dt: float = 0.01) -> dict:
+    """The two current limits of a vehicle and its velocity MPC (paper 000 sec "Robust analysis
+    on ROV subjected to underwater current", Fig. 14), each with its cause.
+
+    - **stability**: the speed up to which the hover-designed MPC (`"mpc-velocity"` with
+      ``params``, its unconstrained LTI form) stays stable with ``||W_I T_I||_inf < 1`` on the
+      plant linearised in the current (`current_sweep`): a property of the loop.
+    - **station keeping**: the speed above which the thrusters cannot supply the steady force
+      that holds the vehicle still (`rovlab.sim.holding.station_keeping_limit`), at ``heading``
+      and at the best of 72 headings: a property of the vehicle, binding whatever the controller.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    params : design parameters of ``mpc-velocity``
+    quick : coarser speed grid and heading scan
+    attack_deg, sideslip_deg : the current's direction (paper 000: 45 deg each)
+    heading : the vehicle's heading for the fixed-heading limit (rad)
+    dt : MPC sample time (s)
+
+    Returns
+    -------
+    dict : ``stability`` {speed, cause, explanation}, ``station_keeping`` {speed, cause,
+        heading_deg, best_heading_speed, best_heading_deg, best_heading_cause}, ``binding``
+        (which of the two is lower)
+    """
+    from rovlab.control.mpc.lti_form import decentralized_mpc_lti
+    from rovlab.presets import design_controller
+    from rovlab.sim.holding import best_heading_limit, station_keeping_limit
+
+    a, b = math.radians(attack_deg), math.radians(sideslip_deg)
+    vd = design_controller(vehicle, "mpc-velocity", params=params, dt=dt)
+    plant = vd.plant.physical()
+    K_lti = decentralized_mpc_lti(vd.design.inner.controller_)
+    speeds = (0.0, 0.5, 1.0, 3.0, 10.0) if quick else tuple(float(x) for x in range(11))
+    sw = current_sweep(vehicle, K_lti, speeds, a, b, rows=plant_rows(plant), input_map=plant.allocation)
+    sk = station_keeping_limit(vehicle, a, b, heading=heading)
+    best = best_heading_limit(vehicle, a, b, n_headings=24 if quick else 72)
+    stab = {"speed": sw.robust_limit_speed, "reached": sw.limit_reached, "cause": sw.limit_cause,
+            "explanation": sw.explanation}
+    keep = {**sk.to_dict(), "best_heading_speed": best.speed, "best_heading_deg": float(math.degrees(best.heading)),
+            "best_heading_cause": best.cause}
+    return {"stability": stab, "station_keeping": keep, "attack_deg": attack_deg, "sideslip_deg": sideslip_deg,
+            "binding": "station keeping" if sk.speed < sw.robust_limit_speed else "stability"}
+
+
+#: the reconstructed thruster heights whose effect on the current limits the robust stage reports
+#: (paper 001 eq 8 lost its lever-arm symbols; rrc_rov2.toml [provenance] "thrusters"): the
+#: inclined pair's and the horizontal pair's z, moved by this much (m) either way
+GEOMETRY_STEP = 0.1
+
+
+def geometry_sensitivity(vehicle, *, params: dict | None = None, quick: bool = False,
+                         step: float = GEOMETRY_STEP) -> list:
+    """Both current limits (`current_limits`) with each thruster group's height moved by
+    ``step`` either way: the groups of thrusters with parallel directions (the RRC ROV II: the
+    horizontal pair T1, T2 and the inclined V pair T3, T4, taken together as they share the
+    reconstructed height).
+
+    Returns
+    -------
+    list of dict : group, thrusters, dz, z, stability, station_keeping, best_heading
+    """
+    groups: dict = {}
+    for t in vehicle.spec.thrusters:
+        d = np.asarray(t.direction, float)
+        key = "horizontal" if abs(d[2]) < 1e-9 else ("vertical" if abs(d[0]) + abs(d[1]) < 1e-9 else "inclined")
+        groups.setdefault(key, []).append(t)
+    rows = []
+    for key, ts in groups.items():
+        for dz in (-step, step):
+            changes = {f"thrusters.{t.name}.position.2": float(t.position[2]) + dz for t in ts}
+            lim = current_limits(vehicle.with_fields(changes), params=params, quick=quick)
+            rows.append({"group": key, "thrusters": [t.name for t in ts], "dz": dz,
+                         "z": [float(t.position[2]) + dz for t in ts],
+                         "stability": lim["stability"]["speed"], "station_keeping": lim["station_keeping"]["speed"],
+                         "best_heading": lim["station_keeping"]["best_heading_speed"]})
+    return rows
