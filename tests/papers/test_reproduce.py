@@ -92,6 +92,8 @@ def test_results_json_has_the_required_keys_and_claims(report):
         assert abs(err["z"]) < max(3 * feas["std_pose"][c]["z"], 0.01), (c, err)
         assert np.hypot(err["x"], err["y"]) < 0.05, (c, err)
     assert t2["paper_ranking"] == ["PD-LQG/LTR", "PD-Hinf", "PD"]
+    # no controller ends beyond the spread the paper reports for it
+    assert not any(t2["final_beyond_paper_spread"].values())
 
 
 def test_paper000_results_and_claims(report):

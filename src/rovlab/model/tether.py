@@ -865,7 +865,7 @@ def fit_tether_cubic(
     ----------
     cable : Cable
     rov_depth : float
-        ROV depth below the boat (m).  [001] does not give it; 100 m (the rated operating depth
+        ROV depth below the boat (m).  [001] does not give it; 100 m (the "current operating depth"
         of the RRC ROV in the companion paper [000]) is an assumption.
     drifts : array_like or None
         Drift samples (m); None means ``np.linspace(0, 20, 21)`` (the 0..20 m of [001]).  At

@@ -261,12 +261,17 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
     if natural is None:
         nat = DecentralizedMPCDesign(scaling=None, blocks=tuple(nat_blocks), mpc=dataclasses.replace(tmpl), dt=0.01)
         try:
-            import warnings
+            import logging
 
-            with warnings.catch_warnings():
-                # the listed order's block loop is expected to be unstable (reported in the text)
-                warnings.simplefilter("ignore")
+            # the listed order's block loop is expected to be unstable: the stage reports it in
+            # its text, so the design's own warning would only alarm the terminal
+            mpc_log = logging.getLogger("rovlab")
+            level = mpc_log.level
+            mpc_log.setLevel(logging.ERROR)
+            try:
                 nat.design(G)
+            finally:
+                mpc_log.setLevel(level)
             bad = [k for k, dd in enumerate(nat.designs_) if not dd.stable_]
             natural = ("designable, but the unconstrained loop of block(s) "
                        f"{', '.join(str(nat.block_plants_[k].output_labels) for k in bad)} is not "

@@ -472,8 +472,8 @@ def table2_readings(vehicle) -> dict:
       tethered ROV is operated, and what the paper's "disturbance" (sec 3.4, "due to the change
       in boat's position") and its controllers' station keeping (Fig. 17, Table 2) imply.
     - ``deeper``: the ROV at the depth where the slack cable's pull takes `TABLE2_FEASIBLE_SHARE`
-      of the lift (the depth is not printed; paper 000 sec 2 quotes 100 m as the vehicle's
-      "current operating depth", so this one goes beyond it).
+      of the lift (the depth is not printed; paper 000 quotes 100 m as the vehicle's
+      "current operating depth" (sec "ROV model descriptions"), so this one goes beyond it).
     - ``cable_in_air`` (statics only, not simulated): W_c = 1.00 N/m is exactly the cable's
       weight in *air* (662.2 kg/m^3 x g x pi 0.014^2 / 4); in sea water it floats, so the cable
       rises from the ROV to the surface and pulls it up by |w_wet| h.  rovlab's catenary
@@ -513,7 +513,7 @@ def table2_readings(vehicle) -> dict:
         out["deeper"] = {"changes": {"tether.rov_depth": h}, "pull_z": w * (t.length - h) / 2.0, "capacity": up,
                          "why": f"the ROV at {h:g} m, where the slack cable's pull w (L - h) / 2 is at most "
                                 f"{100 * TABLE2_FEASIBLE_SHARE:g} % of the lift (the depth is not printed; beyond the "
-                                "100 m 'current operating depth' of paper 000 sec 2)"}
+                                "100 m 'current operating depth' of paper 000 sec \"ROV model descriptions\")"}
     rho_c, g = float(t.density), float(vehicle.spec.environment.gravity)
     area = np.pi * t.diameter ** 2 / 4.0
     in_air = rho_c * g * area
@@ -708,6 +708,27 @@ def table2(ctx: StudyContext) -> StageOutput:
     structure = ("the RRC ROV II study's gains" if ctx.paper_vehicle else
                  "the design rules' gains with the paper's structures (PD without integral action, "
                  "LQG/LTR without)")
+    # a controller that sinks or drifts away ends far from the set point; one that holds station
+    # ends within its spread, or (without integral action) at a standing offset that holds the
+    # change of the tether's pull
+    drift_txt = ""
+    pos = ("x", "y", "z")
+    own = {c: [n for n in pos if abs(res["final_pose_error"][c][n]) > max(3 * res["std_pose"][c][n], 1e-3)]
+           for c in res["std_pose"]}
+    table["final_beyond_own_spread"] = own
+    if ctx.paper_vehicle:
+        beyond = {c: [n for n in pos if abs(res["final_pose_error"][c][n]) > abs(PAPER_TABLE2[c][n])]
+                  for c in res["std_pose"]}
+        table["final_beyond_paper_spread"] = beyond
+        drift_txt = ("  Final position error on the " + shown + " reading: "
+                     + "; ".join(f"{c} " + ", ".join(f"{n} {res['final_pose_error'][c][n]:.2g}" for n in pos)
+                                 for c in res["std_pose"]) + " m; "
+                     + ("below the paper's spread in every controller and axis" if not any(beyond.values()) else
+                        "beyond the paper's spread in " + ", ".join(f"{c} {n}" for c, ns in beyond.items() for n in ns))
+                     + ("" if not any(own.values()) else
+                        "; beyond three of its own spreads in " + ", ".join(f"{c} {n}" for c, ns in own.items() for n in ns)
+                        + " (a standing offset of a loop without integral action holding the change of the pull, "
+                        "not a drift)") + ".")
     signs = ("  Paper 001's Table 2 prints negative standard deviations in the PD-LQG/LTR row (x, z, psi) and "
              "the PD row (x): signs lost in the print, or means; rovlab compares magnitudes." if ctx.paper_vehicle else "")
     lit_txt = ""
@@ -727,7 +748,7 @@ def table2(ctx: StudyContext) -> StageOutput:
         f"x{TABLE2_UNCERTAINTY['damping']} (controllers designed on the nominal one, {structure}); seeded "
         f"measurement noise (0.002 m/s and rad/s on nu; 0.005 m and 0.002 rad on eta); {duration:g} s.  "
         f"The table is the {shown} reading ({res['assumed']['why']}): saturated samples {sat[shown]}, ranking "
-        f"{order_ours[shown]}." + lit_txt + signs)
+        f"{order_ours[shown]}." + drift_txt + lit_txt + signs)
     return out
 
 
