@@ -367,7 +367,8 @@ NORM_WORDS = {"two_norm": "two-norm", "inf_norm": "infinity norm"}
 REACHED = 0.05
 
 
-def table1_norms(vehicle, *, current=None, duration: float = 60.0, keep_results: bool = False) -> dict:
+def table1_norms(vehicle, *, current=None, duration: float = 60.0, params: dict | None = None,
+                 keep_results: bool = False) -> dict:
     """Table 1's run (paper 000, Fig. 18): each controller on the station-keeping step under
     current, both norms of the velocity response per DOF, and a ranking by each.
 
@@ -376,6 +377,7 @@ def table1_norms(vehicle, *, current=None, duration: float = 60.0, keep_results:
     vehicle : Vehicle
     current : (speed m/s, attack deg, sideslip deg) or None for the ``current`` preset's
     duration : s
+    params : {controller name: overrides of the study's parameters} (another reading of a lost gain)
     keep_results : also return the SimResults (``results``) and designs' parameters (``used``)
 
     Returns
@@ -401,7 +403,8 @@ def table1_norms(vehicle, *, current=None, duration: float = 60.0, keep_results:
     n = int(round(sc.duration / sc.dt))
     ctrls, res, used = {}, {}, {}
     for label, name in TABLE1_CONTROLLERS.items():
-        vd = design_controller(vehicle, name, params=study_parameters(vehicle, name, OMEGA0), dt=0.01)
+        vd = design_controller(vehicle, name, params=study_parameters(vehicle, name, OMEGA0,
+                                                                      **(params or {}).get(name, {})), dt=0.01)
         r = simulate(vehicle, vd.controller, sc)
         m = performance_metrics(r, vehicle)
         ctrls[label] = {"two_norm": m["two_norm"], "inf_norm": m["inf_norm"],
@@ -465,7 +468,6 @@ def table1(ctx: StudyContext) -> StageOutput:
                               **{f: t[f] for f in ("final_position_error", "relative_steady_state_error",
                                                    "saturated_fraction", "stable")}} for k, t in ctrls.items()]}
     reach = {k: c["relative_steady_state_error"] for k, c in ctrls.items()}
-    reached = t1["ranking_reached"]["two_norm"]
     for k in NORMS:
         word = NORM_WORDS[k]
         rank = t1["ranking"][k]
@@ -548,7 +550,6 @@ def robust(ctx: StudyContext) -> StageOutput:
                       | {"robust": {k: v for k, v in d.items() if k not in ("current_sweep", "hover")}})
     for stem, cap in write_robust_figures(study, ctx.figures):
         out.figures.append((stem, cap))
-    lim = d["robust_limit_speed"]
     out.comparisons += [
         comparison_row("nominal stability at hover", ctx.paper("stable (all poles in the LHP, Fig. 13)"),
                        d["nominal_stable"],
@@ -680,11 +681,12 @@ def _toml_value(v) -> str:
     return repr(v)
 
 
-def _base(vehicle, name):
-    """(the study's parameters, the design's effective parameters) of controller ``name``."""
+def _base(vehicle, name, extra=None):
+    """(the study's parameters, the design's effective parameters) of controller ``name``, with
+    ``extra`` overrides of the study's parameters."""
     from rovlab.presets import design_controller
 
-    given = study_parameters(vehicle, name, OMEGA0)
+    given = study_parameters(vehicle, name, OMEGA0, **(extra or {}))
     return given, design_controller(vehicle, name, params=given, dt=0.01).parameters()
 
 
@@ -692,10 +694,11 @@ def _round(x, digits=6):
     return float(f"{x:.{digits}g}")
 
 
-def _sweep_values(vehicle, name, params, quick):
+def sweep_values(vehicle, name, params, quick, extra=None):
     """({parameter: [(shown value, value given to the design)]}, fixed parameters) for one
-    controller: the swept ones around the base design, the others fixed at the study's values."""
-    given, eff = _base(vehicle, name)
+    controller of paper 000's one-at-a-time sweeps (Figs 19-22): the swept ones around the base
+    design, the others fixed at the study's values (with ``extra`` overrides)."""
+    given, eff = _base(vehicle, name, extra)
     if params is None:  # the MPC: multiples of the base values
         p0, tp0, r0 = eff["p"][0][0], eff["Tp"][0], eff["R"][0][0]
         vals = {"p": [(_round(f * p0), _round(f * p0)) for f in MPC_FACTORS["p"]],
@@ -736,7 +739,7 @@ def gain_sweeps(ctx: StudyContext) -> StageOutput:
     # ":0": no fixed dashboard port (8787 may be taken)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         for label, (name, params) in SWEPT.items():
-            values, fixed = _sweep_values(ctx.vehicle, name, params, ctx.quick)
+            values, fixed = sweep_values(ctx.vehicle, name, params, ctx.quick)
             spec_path = root / f"{name}.toml"
             over = [f"duration = {duration}"]
             if params is None:

@@ -537,8 +537,14 @@ def _judged(readings: dict) -> dict:
 
 
 def table2_reading(vehicle, reading: str = "feasible", *, duration: float = 100.0, seed: int = 0,
+                   params: dict | None = None, setpoint=None, drift=None, uncertainty: dict | None = None,
                    keep_results: bool = False) -> dict:
     """Table 2's run (paper 001 sec 8) on one reading of its unstated values (`table2_readings`).
+
+    ``params`` ({controller name: overrides of the study's parameters}), ``setpoint`` (6 pose
+    values), ``drift`` (the boat's (dx, dy), m) and ``uncertainty`` ({added_mass, damping}
+    factors) give other readings of the run's lost values (defaults `TABLE2_SETPOINT`,
+    `TABLE2_DRIFT`, `TABLE2_UNCERTAINTY`).
 
     Returns
     -------
@@ -563,9 +569,12 @@ def table2_reading(vehicle, reading: str = "feasible", *, duration: float = 100.
         raise InputError(f"Table 2 reading {reading!r} is statics only: {rd['why']}")
     v = vehicle.with_fields(rd["changes"]) if rd["changes"] else vehicle
     has_tether = v.spec.tether is not None
-    plant = (with_tether(v) if has_tether else v).perturbed(**TABLE2_UNCERTAINTY)
-    sc = Scenario(duration=duration, eta_ref=TABLE2_SETPOINT, x0=tuple(np.r_[np.zeros(6), TABLE2_SETPOINT]),
-                  tether=has_tether, boat_drift=TABLE2_DRIFT, drift_time=20.0, noise_std=TABLE2_NOISE,
+    setpoint = tuple(float(x) for x in (TABLE2_SETPOINT if setpoint is None else setpoint))
+    drift = tuple(float(x) for x in (TABLE2_DRIFT if drift is None else drift))
+    plant = (with_tether(v) if has_tether else v).perturbed(**(TABLE2_UNCERTAINTY if uncertainty is None
+                                                               else uncertainty))
+    sc = Scenario(duration=duration, eta_ref=setpoint, x0=tuple(np.r_[np.zeros(6), setpoint]),
+                  tether=has_tether, boat_drift=drift, drift_time=20.0, noise_std=TABLE2_NOISE,
                   seed=seed, name=f"paper001-table2-{reading}")
     n = int(round(duration / sc.dt))
     out = {"std_pose": {}, "saturated_fraction": {}, "final_pose_error": {}, "stable": {}, "metrics": {},
@@ -573,12 +582,13 @@ def table2_reading(vehicle, reading: str = "feasible", *, duration: float = 100.
     results = {}
     for label, name in TABLE2_CONTROLLERS.items():
         # designed on the nominal vehicle of the reading; simulated on the perturbed one
-        c = design_controller(v, name, params=study_parameters(v, name, PAPER001_OMEGA0), dt=0.01).controller
+        c = design_controller(v, name, params=study_parameters(v, name, PAPER001_OMEGA0,
+                                                               **(params or {}).get(name, {})), dt=0.01).controller
         r = simulate(plant, c, sc)
         m = performance_metrics(r, plant)
         out["std_pose"][label] = m["std_pose"]
         out["saturated_fraction"][label] = m["saturated_samples"] / n
-        err = r.groups["state"].values[-1, 6:12] - np.asarray(TABLE2_SETPOINT)
+        err = r.groups["state"].values[-1, 6:12] - np.asarray(setpoint)
         out["final_pose_error"][label] = dict(zip(ETA_NAMES, map(float, err)))
         out["stable"][label] = bool(m["stable"])
         out["metrics"][label] = {k: m[k] for k in ("stable", "saturated_samples", "final_position_error",
@@ -692,7 +702,7 @@ def table2(ctx: StudyContext) -> StageOutput:
         order_paper = " < ".join(table["paper_ranking"])
         out.comparisons.append(comparison_row(
             "ranking by position spread (norm of the x, y, z spreads)", ctx.paper(order_paper), order_ours[shown],
-            f"the paper's text says PD-H-infinity has the smallest spread (its own table contradicts it in y); "
+            "the paper's text says PD-H-infinity has the smallest spread (its own table contradicts it in y); "
             + "; ".join(f"{k} reading {o}" for k, o in order_ours.items() if k != shown), source="paper 001 sec 8, Table 2"))
         good = order_ours[shown].split(" < ")[0] == "PD-Hinf"
         out.verdicts.append(verdict_row(

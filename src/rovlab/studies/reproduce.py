@@ -36,7 +36,11 @@ PAPERS = {
     "paper001": "Chin, Lau, Low, Seet: Dynamic modelling and cascaded controller design of a "
                 "low-speed maneuvering ROV (RRC ROV II)",
     "paper000": "Chin et al.: Decentralized model predictive control of the RRC ROV with design scaling",
+    "sensitivity": "How each headline result moves as each value the papers lost or left open moves over "
+                   "its plausible range (rovlab.studies.sensitivity, on the sweep engine)",
 }
+#: what ``--only`` may name: a group of stages, or ``all``; the default runs both papers
+ONLY = ("paper000", "paper001", "sensitivity", "all")
 
 
 #: ids the report gives its own sections; a stage's id is never one of them
@@ -44,6 +48,8 @@ _RESERVED_IDS = ("verdicts", "contents", *PAPERS)
 
 
 def _paper_heading(paper: str) -> str:
+    if paper == "sensitivity":
+        return "Beyond the papers: which conclusions survive the reconstruction"
     return f"Paper {paper.removeprefix('paper')}"
 
 
@@ -145,7 +151,8 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
     out : path of the report folder (replaced only if rovlab wrote it)
     vehicle_path : vehicle file (default: the shipped RRC ROV II)
     quick : short horizons and coarse grids (CI)
-    only : "paper000" | "paper001" | None (both)
+    only : "paper000" | "paper001" | "sensitivity" (the reconstruction-sensitivity study, its own
+        stage: minutes, not seconds) | "all" (the three) | None (both papers)
     seed : seed of the measurement noise in the simulation studies
     progress : ``progress(done, total, stage_title)`` called before each stage and at the end
 
@@ -154,18 +161,19 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
     dict : the content of results.json
     """
     from rovlab.model.vehicle import Vehicle
-    from rovlab.studies import paper000, paper001
+    from rovlab.studies import paper000, paper001, sensitivity
     from rovlab.studies.parameters import is_paper_vehicle
     from rovlab.studies.stage import StageOutput, StudyContext, verdict_row
 
-    if only not in (None, "paper000", "paper001"):
-        raise InputError(f"only = {only!r}; choose paper000 or paper001")
+    if only not in (None, *ONLY):
+        raise InputError(f"only = {only!r}; choose one of {', '.join(ONLY)}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed = {seed!r} must be a whole number >= 0")
     check_output_directory(out)
     vehicle = Vehicle.from_file(vehicle_path)
-    plan = [(paper, st) for paper, mod in (("paper001", paper001), ("paper000", paper000))
-            if only in (None, paper) for st in mod.STAGES]
+    groups = (("paper001", paper001), ("paper000", paper000), ("sensitivity", sensitivity))
+    chosen = {None: ("paper001", "paper000"), "all": tuple(g for g, _ in groups)}.get(only, (only,))
+    plan = [(paper, st) for paper, mod in groups if paper in chosen for st in mod.STAGES]
     total = len(plan)
     paper_vehicle = is_paper_vehicle(vehicle)
     results = {"rovlab_version": rovlab.__version__, "vehicle": vehicle.name,
@@ -203,7 +211,8 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
                 found = []
             verdicts += found
             timings[f"{paper}.{st.key}"] = time.perf_counter() - t0
-            results.setdefault(paper, {}).update(so.results)
+            # the sensitivity study's results are top-level (results.json reconstruction_sensitivity)
+            (results if paper == "sensitivity" else results.setdefault(paper, {})).update(so.results)
             for name, rows in so.tables.items():
                 if rows:
                     _write_csv(tables / f"{name}.csv", rows)

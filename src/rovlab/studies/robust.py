@@ -1043,7 +1043,7 @@ def hover_robustness(vehicle, *, dt: float = 0.01, W_I=None, W_P=None, omega=Non
 
 def current_limits(vehicle, *, params: dict | None = None, quick: bool = False,
                    attack_deg: float = 45.0, sideslip_deg: float = 45.0, heading: float = 0.0,
-                   dt: float = 0.01) -> dict:
+                   dt: float = 0.01, W_I=None) -> dict:
     """The two current limits of a vehicle and its velocity MPC (paper 000 sec "Robust analysis
     on ROV subjected to underwater current", Fig. 14), each with its cause.
 
@@ -1062,6 +1062,8 @@ def current_limits(vehicle, *, params: dict | None = None, quick: bool = False,
     attack_deg, sideslip_deg : the current's direction (paper 000: 45 deg each)
     heading : the vehicle's heading for the fixed-heading limit (rad)
     dt : MPC sample time (s)
+    W_I : input-uncertainty weight of the stability limit's RS margin (default
+        `input_uncertainty_weight`)
 
     Returns
     -------
@@ -1078,7 +1080,7 @@ def current_limits(vehicle, *, params: dict | None = None, quick: bool = False,
     plant = vd.plant.physical()
     K_lti = decentralized_mpc_lti(vd.design.inner.controller_)
     speeds = (0.0, 0.5, 1.0, 3.0, 10.0) if quick else tuple(float(x) for x in range(11))
-    sw = current_sweep(vehicle, K_lti, speeds, a, b, rows=plant_rows(plant), input_map=plant.allocation)
+    sw = current_sweep(vehicle, K_lti, speeds, a, b, W_I, rows=plant_rows(plant), input_map=plant.allocation)
     sk = station_keeping_limit(vehicle, a, b, heading=heading)
     best = best_heading_limit(vehicle, a, b, n_headings=24 if quick else 72)
     stab = {"speed": sw.robust_limit_speed, "reached": sw.limit_reached, "cause": sw.limit_cause,

@@ -1,4 +1,5 @@
-"""Run a `SweepSpec` on dask.distributed, one closed-loop simulation per case.
+"""Run a `SweepSpec` on dask.distributed, one closed-loop simulation per case (or a
+`FunctionSweep`, one call of a function per case).
 
 The client (this process) hands batches of cases to the workers and writes each finished case to
 ``DIR/cases/<case_id>.json`` at once, atomically, as its batch comes back.  What is on disk is
@@ -14,6 +15,12 @@ per case the workers have reported from processes that had already run a case (a
 case also imports rovlab and loads the numba cache, which says nothing about the rest).  The
 client keeps `BATCHES_PER_WORKER` batches per worker thread in flight, so no worker waits for the
 round trip, and sizes the last batches down so that every worker has a share of the tail.
+
+A `FunctionSweep` runs on the same machinery (batches, atomic case files, resume, lost workers):
+its cases are calls ``function(**fixed, **case.params)`` of an importable function that returns
+a JSON-ready dict, for a study whose unit of work is not one closed-loop simulation (e.g.
+`rovlab.studies.sensitivity`: a design, a coupling analysis or a table of runs on one reading
+of a reconstructed value).
 """
 
 from __future__ import annotations
@@ -38,10 +45,10 @@ from pathlib import Path
 from rovlab.errors import InputError, RovlabError
 from rovlab._io import OUTPUT_MARKER, atomic_write, atomic_write_json, atomic_write_text, \
     check_output_directory
-from rovlab.studies.sweep.spec import CURRENT_SPEED, Case, SweepSpec, _plain, load_sweep_spec
+from rovlab.studies.sweep.spec import CURRENT_SPEED, SPEC_FORMAT, Case, SweepSpec, _plain, load_sweep_spec
 
-__all__ = ["SweepSummary", "run_sweep", "run_case", "run_batch", "case_inputs", "summary_row",
-           "DEFAULT_BATCH_SECONDS"]
+__all__ = ["SweepSummary", "FunctionSweep", "run_sweep", "run_case", "run_function_case", "run_batch",
+           "case_inputs", "summary_row", "DEFAULT_BATCH_SECONDS"]
 
 _log = logging.getLogger("rovlab")
 
@@ -211,7 +218,86 @@ def run_case(spec: SweepSpec, case: Case) -> dict:
     return rec
 
 
-def run_batch(spec: SweepSpec, cases: list[Case]) -> dict:
+@dataclass(frozen=True)
+class FunctionSweep:
+    """A sweep whose cases are calls of a function instead of closed-loop simulations.
+
+    Parameters
+    ----------
+    source : str
+        What the sweep is, in words or as a dotted name (messages and ``spec.json``).
+    function : callable
+        A module-level function (the workers import it by name), called as
+        ``function(**fixed, **case.params)``; it returns a JSON-ready dict (non-finite floats are
+        recorded as null) and may raise: a case that raises is a failed case.
+    case_list : tuple of Case
+        The cases, with stable ids: a case id must always name the same computation, since a
+        rerun skips every case whose file exists.
+    fixed : dict
+        JSON-ready keyword arguments every call gets (part of the sweep's identity).
+    identity : dict
+        Whatever else decides the results (a vehicle's hash, quick mode): a folder resumes only
+        with the same identity.  The case list is not part of it, so a run of more cases resumes
+        a run of fewer.
+    """
+
+    source: str
+    function: Callable = field(repr=False)
+    case_list: tuple = ()
+    fixed: dict = field(default_factory=dict, repr=False)
+    identity: dict = field(default_factory=dict)
+
+    mode = "function"
+
+    @property
+    def function_name(self) -> str:
+        """The function's importable name (recorded in ``spec.json`` and every case file)."""
+        return f"{self.function.__module__}.{self.function.__qualname__}"
+
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        """The case parameters, in first-seen order."""
+        names: list[str] = []
+        for c in self.case_list:
+            names += [k for k in c.params if k not in names]
+        return tuple(names)
+
+    def cases(self) -> list[Case]:
+        """The cases, in the order given."""
+        return list(self.case_list)
+
+    def to_dict(self) -> dict:
+        """What identifies the sweep (``spec.json``): the function, its fixed arguments and the
+        identity; a resume needs them unchanged."""
+        return {"format": SPEC_FORMAT, "kind": "function", "function": self.function_name,
+                "fixed": _plain(self.fixed), "identity": _plain(self.identity)}
+
+
+def run_function_case(spec: FunctionSweep, case: Case) -> dict:
+    """Call a `FunctionSweep`'s function for one case and return its record.
+
+    Returns
+    -------
+    dict
+        ``case_id``, ``params``, ``status`` ("ok" or "failed"), ``result`` (what the function
+        returned, non-finite values as None) or ``error`` (as `run_case`), ``seconds``.
+    """
+    t0 = time.perf_counter()
+    rec = {"case_id": case.case_id, "params": _plain(case.params), "function": spec.function_name}
+    try:
+        rec["result"] = _plain(_finite(spec.function(**spec.fixed, **case.params)))
+        rec["status"] = "ok"
+    except Exception as exc:  # noqa: BLE001 - a failed case is a result; the sweep goes on
+        err = {"type": type(exc).__name__, "message": str(exc)}
+        if not isinstance(exc, RovlabError):
+            err["traceback"] = traceback.format_exc(limit=8)
+        rec.pop("result", None)
+        rec["status"], rec["error"] = "failed", err
+    rec["seconds"] = time.perf_counter() - t0
+    return rec
+
+
+def run_batch(spec: SweepSpec | FunctionSweep, cases: list[Case]) -> dict:
     """The dask task: run ``cases`` in order.
 
     Returns
@@ -222,7 +308,8 @@ def run_batch(spec: SweepSpec, cases: list[Case]) -> dict:
     """
     global _cases_run
     warm = _cases_run > 0
-    records = [run_case(spec, c) for c in cases]
+    run = run_function_case if isinstance(spec, FunctionSweep) else run_case
+    records = [run(spec, c) for c in cases]
     _cases_run += len(cases)
     return {"records": records, "warm": warm}
 
@@ -279,7 +366,9 @@ def _prepare_folder(spec: SweepSpec, out_dir) -> Path:
     """Create (or check, to resume) the sweep folder and its spec.json before any work runs."""
     out = check_output_directory(out_dir)
     # through JSON, so the comparison with a spec.json read back sees the same types
-    doc = {"spec_file": str(Path(spec.source).resolve()), "spec": json.loads(json.dumps(spec.to_dict()))}
+    # a function sweep's source is a name, not a file
+    where = spec.source if isinstance(spec, FunctionSweep) else str(Path(spec.source).resolve())
+    doc = {"spec_file": where, "spec": json.loads(json.dumps(spec.to_dict()))}
     spec_json = out / "spec.json"
     if spec_json.is_file():
         try:
@@ -513,7 +602,7 @@ def _csv_text(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-def _write_summary(spec: SweepSpec, out: Path, cases: list[Case], n_skipped: int) -> SweepSummary:
+def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case], n_skipped: int) -> SweepSummary:
     rows, n_ok = [], 0
     for c in cases:
         rec = _read_record(out / "cases" / f"{c.case_id}.json", c.case_id)
@@ -526,6 +615,8 @@ def _write_summary(spec: SweepSpec, out: Path, cases: list[Case], n_skipped: int
                            rows=rows, out_dir=out, parameters=spec.parameters, mode=spec.mode)
     atomic_write_text(out / "summary.csv", _csv_text(rows))
     atomic_write_json(out / "summary.json", _finite(summary.to_dict()))
+    if isinstance(spec, FunctionSweep):
+        return summary  # no metric to plot: the function's results are its caller's to draw
     from rovlab.plot.sweep import plot_sweep
 
     fig = plot_sweep(rows, spec.parameters, mode=spec.mode, title=f"{spec.controller}: {Path(spec.source).name}")
@@ -533,15 +624,15 @@ def _write_summary(spec: SweepSpec, out: Path, cases: list[Case], n_skipped: int
     return summary
 
 
-def run_sweep(spec: SweepSpec | str | Path, out_dir, *, scheduler: str | None = None,
+def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, scheduler: str | None = None,
               workers: int | None = None, batch_seconds: float = DEFAULT_BATCH_SECONDS,
               progress: Callable[[int, int], None] | None = None) -> SweepSummary:
     """Run every case of a sweep on dask and write its folder.
 
     Parameters
     ----------
-    spec : SweepSpec or path
-        A loaded spec, or a spec file for `load_sweep_spec`.
+    spec : SweepSpec, FunctionSweep or path
+        A loaded spec, a `FunctionSweep`, or a spec file for `load_sweep_spec`.
     out_dir : path
         The sweep folder: new, empty, or an earlier run of the *same* spec (resumed).
     scheduler : str, optional
@@ -574,12 +665,13 @@ def run_sweep(spec: SweepSpec | str | Path, out_dir, *, scheduler: str | None = 
     Notes
     -----
     Written: ``spec.json`` (the spec as loaded) first, ``cases/<case_id>.json`` as each case
-    finishes, then ``summary.csv``, ``summary.json`` and ``summary.png``.  Cases whose file
+    finishes, then ``summary.csv``, ``summary.json`` and ``summary.png`` (not for a
+    `FunctionSweep`, whose results have no common metric).  Cases whose file
     exists are not rerun, failed ones included (their failure is deterministic; delete the file
     to rerun one).  The local cluster starts worker processes, so a script calling this needs
     the ``if __name__ == "__main__":`` guard of multiprocessing.
     """
-    if not isinstance(spec, SweepSpec):
+    if not isinstance(spec, (SweepSpec, FunctionSweep)):
         spec = load_sweep_spec(spec)
     if scheduler is not None and workers is not None:
         raise InputError(f"workers is for the local cluster; the cluster at {scheduler} has its own workers")
