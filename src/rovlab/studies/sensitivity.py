@@ -37,6 +37,9 @@ from functools import lru_cache
 
 import numpy as np
 
+# a one-at-a-time sweep moving the MPC's two-norm by this factor makes it "quite sensitive" (paper
+# 000's conclusion on Figs 19-22): the report's own rule
+from rovlab.studies.paper000 import SENSITIVE as GAIN_SWEEP_FACTOR
 from rovlab.studies.reconstruction import EVALUATIONS, HEADLINES, registry
 from rovlab.studies.stage import Stage, StageOutput, StudyContext, comparison_row, stage_figure
 
@@ -49,9 +52,6 @@ log = logging.getLogger("rovlab")
 PAPER_CURRENT_LIMIT = 3.0
 #: a printed added-mass entry is reproduced when strip theory is within this share of it
 ADDED_MASS_TOL = 0.01
-#: a one-at-a-time sweep moving the MPC's two-norm by this factor makes it "quite sensitive" (paper
-#: 000's conclusion on Figs 19-22)
-GAIN_SWEEP_FACTOR = 2.0
 #: durations (s) of the runs: (full, quick), as the report's stages use them
 DURATIONS = {"table1": (60.0, 20.0), "table2": (100.0, 20.0), "gain_sweep": (60.0, 15.0)}
 #: worker processes of the local cluster (the report's machines have two cores)
@@ -332,7 +332,7 @@ THRESHOLDS = {"table1_two_norm": (1.0, "MPC = the best rival"), "table1_inf_norm
               "table2": (1.0, "PD-Hinf = the best other"), "hinf": (1.0, "gamma = 1"),
               "stability_limit": (PAPER_CURRENT_LIMIT, "the paper's ~3 m/s"),
               "station_keeping_limit": (PAPER_CURRENT_LIMIT, "the paper's ~3 m/s"),
-              "gain_sweep": (GAIN_SWEEP_FACTOR, "a factor 2 ('quite sensitive')")}
+              "gain_sweep": (GAIN_SWEEP_FACTOR, f"a factor {GAIN_SWEEP_FACTOR:g} ('quite sensitive')")}
 
 
 def _block_sets(e):
@@ -733,11 +733,13 @@ def run_sensitivity(ctx: StudyContext, *, values=None, headlines=None, workers: 
     for c in cost.values():
         c["seconds_per_case"] = c["seconds"] / c["cases"]
     wall = time.perf_counter() - t_start
+    # results.json holds what is the same on every run (the seconds go to the text and to
+    # timings.json, so that the same seed still gives a byte-identical results.json)
     result = {"values": {e.name: e.to_dict() for e in entries}, **res,
-              "cost": {"by_evaluation": cost, "cases": len(cases), "cases_resumed": summary.n_skipped,
-                       "cases_failed": summary.n_failed, "cpu_seconds": sum(c["seconds"] for c in cost.values()),
-                       "wall_seconds": wall, "workers": workers, "quick": bool(ctx.quick),
-                       "case_folder": str(root)},
+              "cost": {"by_evaluation": {ev: {"cases": c["cases"]} for ev, c in cost.items()},
+                       "cases": len(cases), "cases_resumed": summary.n_skipped,
+                       "cases_failed": summary.n_failed, "workers": workers, "quick": bool(ctx.quick),
+                       "case_folder": root.name if root.parent == ctx.figures.parent else str(root)},
               "skipped": skipped}
     out = StageOutput({"reconstruction_sensitivity": result})
     # ---- figures: a tornado per numeric headline metric
@@ -806,7 +808,7 @@ def run_sensitivity(ctx: StudyContext, *, values=None, headlines=None, workers: 
         "one at a time over its plausible range (table sensitivity_values: range, reason, provenance), "
         "each headline result re-evaluated wherever its computation reads the value "
         f"({len(cases)} cases on a dask LocalCluster of {workers} workers, {wall:.0f} s wall, "
-        f"{result['cost']['cpu_seconds']:.0f} s of computation; case files in `{root.name}/`).  "
+        f"{sum(c['seconds'] for c in cost.values()):.0f} s of computation; case files in `{root.name}/`).  "
         f"Robust: {', '.join(HEADLINES[k].title for k in robust) or 'none'}.  "
         f"Hinging on a reconstruction: {', '.join(HEADLINES[k].title for k in hinge) or 'none'}."
         + (("  Skipped (" + "; ".join(f"{k}: {v}" for k, v in skipped.items()) + ").") if skipped else "")

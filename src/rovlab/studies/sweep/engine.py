@@ -208,14 +208,19 @@ def run_case(spec: SweepSpec, case: Case) -> dict:
         rec["metrics"] = _plain(_finite(performance_metrics(result, plant, loop=PRESETS[spec.controller].loop)))
         rec["status"] = "ok"
     except Exception as exc:  # noqa: BLE001 - a failed case is a result; the sweep goes on
-        err = {"type": type(exc).__name__, "message": str(exc)}
-        if not isinstance(exc, RovlabError):
-            # not a failure rovlab explains itself: keep where it happened for the bug report
-            err["traceback"] = traceback.format_exc(limit=8)
         rec.pop("metrics", None)
-        rec["status"], rec["error"] = "failed", err
+        rec["status"], rec["error"] = "failed", _failure(exc)
     rec["seconds"] = time.perf_counter() - t0
     return rec
+
+
+def _failure(exc: Exception) -> dict:
+    """A failed case's ``error``: the exception's type and message, and where it happened when
+    it is not a failure rovlab explains itself (for the bug report)."""
+    err = {"type": type(exc).__name__, "message": str(exc)}
+    if not isinstance(exc, RovlabError):
+        err["traceback"] = traceback.format_exc(limit=8)
+    return err
 
 
 @dataclass(frozen=True)
@@ -288,11 +293,8 @@ def run_function_case(spec: FunctionSweep, case: Case) -> dict:
         rec["result"] = _plain(_finite(spec.function(**spec.fixed, **case.params)))
         rec["status"] = "ok"
     except Exception as exc:  # noqa: BLE001 - a failed case is a result; the sweep goes on
-        err = {"type": type(exc).__name__, "message": str(exc)}
-        if not isinstance(exc, RovlabError):
-            err["traceback"] = traceback.format_exc(limit=8)
         rec.pop("result", None)
-        rec["status"], rec["error"] = "failed", err
+        rec["status"], rec["error"] = "failed", _failure(exc)
     rec["seconds"] = time.perf_counter() - t0
     return rec
 
