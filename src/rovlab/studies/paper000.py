@@ -690,6 +690,15 @@ def _base(vehicle, name, extra=None):
     return given, design_controller(vehicle, name, params=given, dt=0.01).parameters()
 
 
+def _vehicle_file(vehicle) -> str:
+    """The vehicle's file as an absolute path: a spec file resolves a relative path against its
+    own folder (the report's ``sweeps/``), not the folder rovlab was started in."""
+    from pathlib import Path
+
+    p = Path(vehicle.source)
+    return str(p.resolve()) if p.is_file() else vehicle.source
+
+
 def _round(x, digits=6):
     return float(f"{x:.{digits}g}")
 
@@ -744,7 +753,7 @@ def gain_sweeps(ctx: StudyContext) -> StageOutput:
             over = [f"duration = {duration}"]
             if params is None:
                 over.append(f"nu_ref = {_toml_value(list(velocity_setpoint(ctx.vehicle)))}")
-            lines = [f"# written by rovlab reproduce for {ctx.vehicle.name}", f"vehicle = {_toml_value(ctx.vehicle.source)}",
+            lines = [f"# written by rovlab reproduce for {ctx.vehicle.name}", f"vehicle = {_toml_value(_vehicle_file(ctx.vehicle))}",
                      f'controller = "{name}"', 'scenario = "current"', "", "[controller_params]",
                      *[f"{k} = {_toml_value(v)}" for k, v in fixed.items()], "",
                      "[scenario_overrides]", *over, "", "[sweep]", "one_at_a_time = true", "", "[grid]"]
