@@ -47,6 +47,10 @@ class Param:
     "choice" (one of ``choices``), "order" (an int or "hsv"), "blocks" (sizes or "auto").
     target: the design's ``set_params`` key, or ``scaling.omega0`` / ``scaling.blocks``, or
     ``inner__weight_options.bandwidth`` (a key inside a dict parameter).
+    low, strict: the range the family's design accepts (``>= low``, or ``> low`` when strict;
+    None: any number), the same bound its design checks, so `check_parameters` refuses a value
+    before anything is designed (a sweep checks every case's values when it is read).
+    inf: whether an infinite value means something (no limit: ``vmax``, ``umax``, ...).
     """
 
     name: str
@@ -54,6 +58,30 @@ class Param:
     target: str
     doc: str
     choices: tuple = ()
+    low: float | None = None
+    strict: bool = False
+    inf: bool = False
+
+    def bounds_text(self) -> str:
+        """The range in words (``>= 0``, ``> 0 or inf``), "" without one."""
+        if self.low is None:
+            return "any number" + (" or +-inf" if self.inf else "")
+        return f"{'>' if self.strict else '>='} {self.low:g}" + (" (inf: no limit)" if self.inf else "")
+
+
+def _gain(name, target, doc, kind="channels"):
+    """A gain: >= 0 (every family refuses a negative one)."""
+    return Param(name, kind, target, doc, low=0.0)
+
+
+def _pos(name, target, doc, kind="channels", inf=False):
+    """A quantity that must be > 0 (a bandwidth, a boundary layer, a limit)."""
+    return Param(name, kind, target, doc, low=0.0, strict=True, inf=inf)
+
+
+def _limit(name, target, doc):
+    """A force limit (umin, umax): any number, infinite for none."""
+    return Param(name, "channels", target, doc, inf=True)
 
 
 @dataclass(frozen=True)
@@ -145,73 +173,73 @@ def _mpc_velocity(dt):
 
 _REF = (Param("reference_model", "bool", "reference_model",
               "track the set point through the rule's velocity- and acceleration-limited reference model"),)
-_OUTER = (Param("Kp", "channels", "Kp", "outer position gain (1/s)"),
-          Param("Kd", "channels", "Kd", "outer derivative gain on the measured rate"),
-          Param("vmax", "channels", "vmax", "limit of the velocity command (m/s, rad/s; inf: none)")) + _REF
-_SCALING = (Param("omega0", "number", "scaling.omega0", "Edmunds scaling frequency (rad/s)"),
+_OUTER = (_gain("Kp", "Kp", "outer position gain (1/s)"),
+          _gain("Kd", "Kd", "outer derivative gain on the measured rate"),
+          _pos("vmax", "vmax", "limit of the velocity command (m/s, rad/s; inf: none)", inf=True)) + _REF
+_SCALING = (_pos("omega0", "scaling.omega0", "Edmunds scaling frequency (rad/s)", kind="number"),
             Param("blocks", "blocks", "scaling.blocks", "Edmunds block sizes, or auto"))
 
 
 def _mpc_params(prefix):
-    return (Param("p", "number", f"{prefix}p", "Laguerre pole (1/s)"),
-            Param("N", "int", f"{prefix}N", "Laguerre terms per input"),
-            Param("Tp", "number", f"{prefix}Tp", "prediction horizon (s)"),
-            Param("alpha", "number", f"{prefix}alpha", "exponential data weighting (1/s)"),
-            Param("beta", "number", f"{prefix}beta", "prescribed degree of stability (1/s)"),
-            Param("R", "number", f"{prefix}R", "weight on the control rate"),
-            Param("rate_limit", "channels", f"{prefix}rate_limit",
-                  "bound on the rate of each plant input (N/s or N m/s)"))
+    return (_pos("p", f"{prefix}p", "Laguerre pole (1/s)", kind="number"),
+            Param("N", "int", f"{prefix}N", "Laguerre terms per input", low=1.0),
+            _pos("Tp", f"{prefix}Tp", "prediction horizon (s)", kind="number"),
+            _gain("alpha", f"{prefix}alpha", "exponential data weighting (1/s)", kind="number"),
+            _gain("beta", f"{prefix}beta", "prescribed degree of stability (1/s)", kind="number"),
+            _pos("R", f"{prefix}R", "weight on the control rate", kind="number"),
+            _pos("rate_limit", f"{prefix}rate_limit",
+                 "bound on the rate of each plant input (N/s or N m/s; inf: none)", inf=True))
 
 
 PRESETS = {p.name: p for p in (
     Preset("pd", "Fossen PD station keeping with integral action (Fossen 2021 eq 12.54-12.56)", "position",
            "auto", False, False,
-           (Param("Kp", "channels", "Kp", "stiffness per DOF (N/m, N m/rad)"),
-            Param("Kd", "channels", "Kd", "damping per DOF (N s/m, N m s/rad)"),
-            Param("Ki", "channels", "Ki", "integral gain per DOF (0: PD only)"),
+           (_gain("Kp", "Kp", "stiffness per DOF (N/m, N m/rad)"),
+            _gain("Kd", "Kd", "damping per DOF (N s/m, N m s/rad)"),
+            _gain("Ki", "Ki", "integral gain per DOF (0: PD only)"),
             Param("integral", "bool", "integral", "integral action in the default rule"),
-            Param("zone", "channels", "zone", "integration zone (m, rad)"),
-            Param("I_max", "channels", "I_max", "clamp of the integral term (N, N m)"),
+            _pos("zone", "zone", "integration zone (m, rad; inf: everywhere)", inf=True),
+            _pos("I_max", "I_max", "clamp of the integral term (N, N m; inf: none)", inf=True),
             Param("frame", "choice", "frame", "frame of the gains", ("ned", "body"))) + _REF, _pd),
     Preset("pid", "per-channel PID on the body-frame errors", "position", "auto", False, False,
-           (Param("Kp", "channels", "Kp", "proportional gain"), Param("Ki", "channels", "Ki", "integral gain"),
-            Param("Kd", "channels", "Kd", "derivative gain"), Param("N", "number", "N", "derivative filter N"),
-            Param("umin", "channels", "umin", "lower force limit"),
-            Param("umax", "channels", "umax", "upper force limit")) + _REF, _pid),
+           (_gain("Kp", "Kp", "proportional gain"), _gain("Ki", "Ki", "integral gain"),
+            _gain("Kd", "Kd", "derivative gain"), _pos("N", "N", "derivative filter N", kind="number"),
+            _limit("umin", "umin", "lower force limit"),
+            _limit("umax", "umax", "upper force limit")) + _REF, _pid),
     Preset("p-pi", "P on position, PI on velocity (paper 000's P-PI cascade)", "position", "auto", False, False,
-           (Param("Kp_pos", "channels", "Kp_pos", "position gain (1/s)"),
-            Param("Kp_vel", "channels", "Kp_vel", "velocity P gain"),
-            Param("Ki_vel", "channels", "Ki_vel", "velocity I gain"),
-            Param("vmax", "channels", "vmax", "velocity command limit"),
-            Param("umin", "channels", "umin", "lower force limit"),
-            Param("umax", "channels", "umax", "upper force limit")) + _REF, _ppi),
+           (_gain("Kp_pos", "Kp_pos", "position gain (1/s)"),
+            _gain("Kp_vel", "Kp_vel", "velocity P gain"),
+            _gain("Ki_vel", "Ki_vel", "velocity I gain"),
+            _pos("vmax", "vmax", "velocity command limit (inf: none)", inf=True),
+            _limit("umin", "umin", "lower force limit"),
+            _limit("umax", "umax", "upper force limit")) + _REF, _ppi),
     Preset("smc", "sliding mode, boundary layer, integral surface (Slotine & Li 1991)", "position", "auto",
            False, False,
-           (Param("lam", "channels", "lam", "surface bandwidth (1/s)"),
-            Param("K", "channels", "K", "switching gain"),
-            Param("phi", "channels", "phi", "boundary layer thickness"),
-            Param("umax", "channels", "umax", "force limit"),
+           (_pos("lam", "lam", "surface bandwidth (1/s)"),
+            _pos("K", "K", "switching gain"),
+            _pos("phi", "phi", "boundary layer thickness"),
+            _pos("umax", "umax", "force limit (inf: none)", inf=True),
             Param("integral", "bool", "integral", "integral sliding surface"),
-            Param("Kd", "channels", "Kd", "linear gain on s")) + _REF, _smc),
+            _gain("Kd", "Kd", "linear gain on s")) + _REF, _smc),
     Preset("fuzzy", "Mamdani fuzzy PD (+ integral)", "position", "auto", False, False,
-           (Param("Ke", "channels", "Ke", "error scaling"), Param("Kde", "channels", "Kde", "rate scaling"),
-            Param("Ku", "channels", "Ku", "output scaling"), Param("Ki", "channels", "Ki", "integral gain (0: PD)"),
-            Param("I_max", "channels", "I_max", "clamp of the integral term"),
-            Param("n_sets", "int", "n_sets", "fuzzy sets per universe (odd)")) + _REF, _fuzzy),
+           (_pos("Ke", "Ke", "error scaling"), _pos("Kde", "Kde", "rate scaling"),
+            _pos("Ku", "Ku", "output scaling"), _gain("Ki", "Ki", "integral gain (0: PD)"),
+            _pos("I_max", "I_max", "clamp of the integral term (inf: none)", inf=True),
+            Param("n_sets", "int", "n_sets", "fuzzy sets per universe (odd, >= 3)", low=3.0)) + _REF, _fuzzy),
     Preset("pd-lqg-ltr", "outer PD, LQG/LTR velocity loop on the Edmunds-scaled tau_c plant (paper 001)",
            "position", "tau_c", False, True,
-           _OUTER + (Param("rho", "number", "inner__rho", "LTR recovery gain"),
+           _OUTER + (_gain("rho", "inner__rho", "LTR recovery gain", kind="number"),
                      Param("integral", "bool", "inner__integral", "integral action in the velocity loop")) + _SCALING,
            _lqg),
     Preset("pd-hinf", "outer PD, H-infinity mixed-sensitivity velocity loop (paper 001 sec 7)", "position",
            "auto", True, True,
-           _OUTER + (Param("bandwidth", "number", "inner__weight_options.bandwidth",
-                           "bandwidth of the performance weight (rad/s, scaled plant)"),
-                     Param("w2_crossover", "number", "inner__weight_options.w2_crossover",
-                           "crossover of the input weight (rad/s)"),
-                     Param("wdelta_corner", "number", "inner__weight_options.wdelta_corner",
-                           "corner of the uncertainty weight (rad/s)"),
-                     Param("gamma_backoff", "number", "inner__gamma_backoff", "relative gamma backoff"),
+           _OUTER + (_pos("bandwidth", "inner__weight_options.bandwidth",
+                          "bandwidth of the performance weight (rad/s, scaled plant)", kind="number"),
+                     _pos("w2_crossover", "inner__weight_options.w2_crossover",
+                          "crossover of the input weight (rad/s)", kind="number"),
+                     _pos("wdelta_corner", "inner__weight_options.wdelta_corner",
+                          "corner of the uncertainty weight (rad/s)", kind="number"),
+                     _gain("gamma_backoff", "inner__gamma_backoff", "relative gamma backoff", kind="number"),
                      Param("order", "order", "inner__order", "controller order after reduction (int or hsv)"),
                      Param("weights", "choice", "inner__weights", "weight set", ("textbook", "paper"))) + _SCALING,
            _hinf),
@@ -256,6 +284,19 @@ def _inf(v):
     return v
 
 
+def _check_range(what: str, p: Param, value, vals) -> None:
+    """``vals`` (the numbers of ``value``) within ``p``'s range (`Param.low`, `Param.inf`)."""
+    for x in vals:
+        x = float(x)
+        if np.isinf(x) and not p.inf:
+            raise InputError(f"{what} = {value!r}: needs finite numbers ({p.bounds_text()})")
+        if p.low is not None and not np.isinf(x) and (x <= p.low if p.strict else x < p.low):
+            each = " on every channel" if p.kind == "channels" else ""
+            raise InputError(f"{what} = {value!r}: must be {p.bounds_text()}{each}")
+        if p.low is not None and x == -np.inf:
+            raise InputError(f"{what} = {value!r}: must be {p.bounds_text()}")
+
+
 def _check_value(preset: Preset, p: Param, value, n_channels: int | None):
     what = f"controller {preset.name!r}: {p.name}"
     if p.kind in ("channels", "number"):
@@ -267,14 +308,19 @@ def _check_value(preset: Preset, p: Param, value, n_channels: int | None):
             raise InputError(f"{what} = {value!r}: needs a number or a list of numbers, one per controlled DOF")
         if n_channels is not None and len(vals) not in (1, n_channels):
             raise InputError(f"{what} = {value!r}: {len(vals)} values for {n_channels} controlled DOFs")
+        _check_range(what, p, value, vals)
         return float(vals[0]) if len(vals) == 1 and _is_number(value) else [float(x) for x in vals]
     if p.kind == "number":
         if not _is_number(value) or not np.isfinite(value):
             raise InputError(f"{what} = {value!r}: needs a finite number")
+        _check_range(what, p, value, [value])
         return float(value)
     if p.kind == "int":
-        if not _is_number(value) or float(value) != int(value):
+        if not _is_number(value) or not np.isfinite(value) or float(value) != int(value):
             raise InputError(f"{what} = {value!r}: needs a whole number")
+        _check_range(what, p, value, [value])
+        if p.name == "n_sets" and int(value) % 2 == 0:
+            raise InputError(f"{what} = {value!r}: needs an odd number >= 3 (a middle set for zero)")
         return int(value)
     if p.kind == "bool":
         if not isinstance(value, (bool, np.bool_)):
@@ -304,12 +350,19 @@ def check_parameters(name: str, params: dict | None, n_channels: int | None = No
     Raises
     ------
     InputError
-        An unknown name (the message lists the valid ones) or a value of the wrong kind.
+        An unknown name (the message lists the valid ones), a value of the wrong kind, or one
+        outside the range the family's design accepts (`Param.low`: a negative gain, a
+        bandwidth <= 0, an infinite gain; umin >= umax).
     """
     preset = _preset(name)
     out = {}
     for k, v in (params or {}).items():
         out[k] = _check_value(preset, preset.param(k), v, n_channels)
+    if "umin" in out and "umax" in out:
+        lo, hi = np.broadcast_arrays(np.asarray(out["umin"], float), np.asarray(out["umax"], float))
+        if np.any(lo >= hi):
+            raise InputError(f"controller {name!r}: umin = {params['umin']!r} and umax = {params['umax']!r}: "
+                             "umin must be < umax on every channel")
     return out
 
 

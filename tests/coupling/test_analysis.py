@@ -151,7 +151,8 @@ def test_perron_frobenius_does_not_depend_on_the_column_order(tmp_path):
 
 @pytest.mark.parametrize("name, text, words", [
     ("dup.csv", ",a,a\nx,1,2\ny,3,4\n", "unique"),
-    ("big.csv", "1e300,1e300\n1e300,1e-300\n", "orders of"),
+    ("big.csv", "1e300,1e300\n1e300,1e-300\n", "beyond the range the analysis can use"),
+    ("span.csv", "1e100,1e100\n1e100,1e-120\n", "orders of magnitude"),
     ("lab.json", '{"re": [[1, 2], [3, 4]], "outputs": "ab"}', "list of strings"),
     ("bin.csv", None, "not a text file"),
 ])

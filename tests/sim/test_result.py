@@ -420,14 +420,29 @@ def test_atomic_write_json_rejects_nan_and_keeps_old(tmp_path):
 
 
 def _old_output(tmp_path):
-    # a folder an earlier rovlab run wrote: it carries the marker, so it may be replaced
+    # a folder an earlier rovlab run wrote: its manifest lists old.txt, so it may be replaced
+    final = tmp_path / "report"
+    with atomic_directory(final) as tmp:
+        (tmp / "old.txt").write_text("old")
+    return final
+
+
+def test_atomic_directory_keeps_what_a_marker_alone_does_not_prove(tmp_path):
+    # a marker without a manifest (rovlab before manifests) proves nothing about old.txt: refused,
+    # and with overwrite=True old.txt is kept, moved into the new folder
     from rovlab._io import OUTPUT_MARKER
 
     final = tmp_path / "report"
     final.mkdir()
     (final / "old.txt").write_text("old")
     (final / OUTPUT_MARKER).write_text("")
-    return final
+    with pytest.raises(RovlabError, match="old.txt"):
+        with atomic_directory(final):
+            pass
+    with atomic_directory(final, overwrite=True) as tmp:
+        (tmp / "new.txt").write_text("new")
+    assert (final / "old.txt").read_text() == "old" and (final / "new.txt").read_text() == "new"
+    assert list(tmp_path.iterdir()) == [final]
 
 
 def test_atomic_directory_success_replaces_old(tmp_path):
@@ -475,4 +490,4 @@ def test_atomic_directory_exception_without_old_dir_leaves_nothing(tmp_path):
     with pytest.raises(KeyError):
         with atomic_directory(tmp_path / "new" / "dir"):
             raise KeyError("x")
-    assert list((tmp_path / "new").iterdir()) == []
+    assert list(tmp_path.iterdir()) == []  # the parent it created is removed again

@@ -59,8 +59,9 @@ def test_divergence_names_time_and_signal():
     from rovlab.model.vehicle import Vehicle
     from rovlab.vehicles.spec import parse_vehicle, shipped_vehicle_path
 
-    # unlimited thrusters and a destabilising (negative-damping) PD: the run must blow up
-    text = shipped_vehicle_path().read_text().replace("max_thrust = 70.0", "max_thrust = 1e9")
+    # strong thrusters (a thrust-to-weight ratio of 18, the most a vehicle file allows is 100) and
+    # a destabilising (negative-damping) PD: the run must blow up
+    text = shipped_vehicle_path().read_text().replace("max_thrust = 70.0", "max_thrust = 5e3")
     spec, sha = parse_vehicle(text)
     v = Vehicle.from_spec(spec, sha, "test", thruster_model="static")
     wild = PDController(Kp=np.zeros(6), Kd=np.full(6, -5e3))

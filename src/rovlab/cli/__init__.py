@@ -1,23 +1,75 @@
 """The ``rovlab`` command (one module per command group; shared parts in `_common`).
 
 Every user error (a bad vehicle file, a bad option, a diverging simulation) is a `RovlabError`:
-it is printed as one message without a traceback and the command exits with status 2.  Output
-folders are built in a temporary sibling and moved into place only when complete.
+it is printed as one message without a traceback and the command exits with status 2; so is a
+disk fault (a full disk, a read-only folder).  Every option is checked before the work starts.
+Output folders are built in a temporary sibling and moved into place only when complete, and
+never delete a file rovlab did not write (``rovlab._io``, ``docs/output.md``).
+
+SIGINT (Ctrl-C) and SIGTERM end the command with status 130 and one line: the first one unwinds
+the command (temporary output removed, a sweep's finished cases kept), and signals that follow
+within `GRACE` seconds (a terminal's Ctrl-C reaches every process of the group, a supervisor may
+send SIGTERM right after) do not cut that clean-up short; one that comes later stops at once.  An
+interrupt that arrives once the result is in place exits 0 and says the result is complete.
 """
 
 from __future__ import annotations
+
+import os
+import signal
 import sys
-from typing import Optional
+import threading
 
-import typer
 
-from rovlab.cli._common import app, err_console
-from rovlab.errors import RovlabError
+def _run_as_command() -> bool:
+    """This process is the ``rovlab`` console script or ``python -m rovlab.cli`` (not a worker
+    process it started, which inherits its argv)."""
+    import multiprocessing
+
+    me = multiprocessing.current_process()
+    # a spawned child imports the parent's main script (this module, through the console
+    # script) while it starts, before parent_process() is known
+    if multiprocessing.parent_process() is not None or me.name != "MainProcess" or \
+            getattr(me, "_inheriting", False):
+        return False
+    argv0 = os.path.basename(sys.argv[0]) if sys.argv else ""
+    orig = getattr(sys, "orig_argv", [])
+    return argv0 in ("rovlab", "rovlab.exe") or "rovlab.cli" in orig[1:3]
+
+
+def _interrupted_while_starting(signum, frame):  # pragma: no cover - timing
+    # nothing can have been written yet: say so and stop, without a traceback from an import
+    os.write(2, b"rovlab: interrupted (while starting; nothing was written)\n")
+    os._exit(130)
+
+
+if _run_as_command() and threading.current_thread() is threading.main_thread():
+    # before the imports below (typer, rich: ~0.3 s), so Ctrl-C there is no traceback either
+    for _s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(_s, _interrupted_while_starting)
+
+import contextlib  # noqa: E402
+import logging  # noqa: E402
+import time  # noqa: E402
+from typing import Optional  # noqa: E402
+
+import typer  # noqa: E402
+
+from rovlab.cli import _common  # noqa: E402
+from rovlab.cli._common import app, err_console  # noqa: E402
+from rovlab.errors import RovlabError  # noqa: E402
 
 # registering the commands (the order is the help's)
 from rovlab.cli import model, studies, simulate, vehicle, bench  # noqa: E402,F401
 
-__all__ = ["app", "main"]
+__all__ = ["app", "main", "GRACE"]
+
+#: seconds after a first SIGINT / SIGTERM during which further ones let the clean-up finish
+GRACE = 3.0
+#: commands that start local dask clusters (their workers get ``_worker.py`` preloaded)
+_DASK_COMMANDS = ("sweep", "reproduce")
+#: loggers whose shutdown chatter an interrupt silences
+_NOISY = ("distributed", "tornado", "asyncio", "bokeh")
 
 
 def _usage_error_types() -> tuple:
@@ -34,44 +86,227 @@ def _usage_error_types() -> tuple:
 _USAGE_ERRORS = _usage_error_types()
 
 
+class _Interrupts:
+    """The SIGINT / SIGTERM handler of one command (see the module notes)."""
+
+    def __init__(self):
+        self.count = 0
+        self.first: float | None = None
+        self.saved: dict = {}
+        self.gate: _StderrGate | None = None
+
+    def __call__(self, signum, frame):
+        self.count += 1
+        if self.count == 1:
+            self.first = time.monotonic()
+            if self.gate is not None:
+                self.gate.close()
+            self.hush()
+            raise KeyboardInterrupt
+        if time.monotonic() - (self.first or 0.0) <= GRACE:
+            return  # the clean-up the first signal started goes on
+        line, rc = _interrupt_line()
+        os.write(2, (line + " (stopped at once by a second signal)\n").encode())
+        os._exit(rc)
+
+    def hush(self) -> None:
+        """From the first signal on, only rovlab speaks: the dask cluster's shutdown logs,
+        thread and 'exception ignored' tracebacks are dropped."""
+        # every logger of those families: one with its own level (tornado.application has
+        # ERROR) does not follow its parent's
+        names = [n for n in list(logging.root.manager.loggerDict)
+                 if any(n == p or n.startswith(p + ".") for p in _NOISY)]
+        names = sorted(set(names) | set(_NOISY))
+        self.saved["levels"] = {n: logging.getLogger(n).level for n in names}
+        for n in names:
+            logging.getLogger(n).setLevel(logging.CRITICAL + 10)
+        self.saved["excepthook"] = threading.excepthook
+        self.saved["unraisablehook"] = sys.unraisablehook
+        threading.excepthook = lambda args: None
+        sys.unraisablehook = lambda args: None
+
+    def restore(self) -> None:
+        for n, level in self.saved.get("levels", {}).items():
+            logging.getLogger(n).setLevel(level)
+        if "excepthook" in self.saved:
+            threading.excepthook = self.saved["excepthook"]
+            sys.unraisablehook = self.saved["unraisablehook"]
+
+
+def _interrupt_line() -> tuple[str, int]:
+    """The one line an interrupt prints, and the exit status."""
+    run = _common.RUN
+    if run.result_complete:
+        where = f"{run.out} is" if run.out else "the result is"
+        return f"rovlab: interrupted after the result was complete: {where} written in full", 0
+    if run.interrupt_note:
+        return f"rovlab: interrupted: {run.interrupt_note}", 130
+    if run.out is not None:
+        return f"rovlab: interrupted; nothing half-written was left at {run.out}", 130
+    return "rovlab: interrupted", 130
+
+
+def _install(handler) -> dict:
+    previous = {}
+    if threading.current_thread() is not threading.main_thread():
+        return previous  # called from a worker thread: leave signals alone
+    for s in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous[s] = signal.signal(s, handler)
+        except (ValueError, OSError):  # pragma: no cover
+            pass
+    return previous
+
+
+@contextlib.contextmanager
+def _dask_workers_quiet(argv):
+    """For a command that starts local dask clusters: Ctrl-C reaches rovlab only.
+
+    A terminal sends SIGINT to every process of the foreground group, dask's worker processes
+    too, which print tracebacks (or, caught while their interpreter starts, a fatal error).  So
+    every thread started during the command starts with SIGINT blocked (the main thread alone
+    receives it, and the worker processes those threads spawn inherit the block), and the
+    workers get ``_worker.py`` preloaded, which ignores SIGINT and drops their shutdown chatter.
+    SIGTERM stays as it is: it is how a worker is stopped.
+    """
+    if not argv or argv[0] not in _DASK_COMMANDS:
+        yield
+        return
+    start = threading.Thread.start
+    can_mask = hasattr(signal, "pthread_sigmask")
+
+    def start_without_sigint(self, *args, **kwargs):
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            return start(self, *args, **kwargs)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+    try:
+        import dask
+        import distributed  # noqa: F401 - its config defaults first: dask.config.set restores
+        # the keys it set on exit, and would take distributed's whole section with it otherwise
+    except ImportError:  # pragma: no cover
+        dask = None
+    with contextlib.ExitStack() as stack:
+        if dask is not None:
+            # by file, so a worker does not import the whole command line for it
+            here = os.path.join(os.path.dirname(os.path.abspath(__file__)), "_worker.py")
+            preload = list(dask.config.get("distributed.worker.preload", []) or [])
+            if here not in preload:
+                preload.append(here)
+            stack.enter_context(dask.config.set({"distributed.worker.preload": preload}))
+        if can_mask and threading.current_thread() is threading.main_thread():
+            threading.Thread.start = start_without_sigint
+            stack.callback(setattr, threading.Thread, "start", start)
+        yield
+
+
+class _StderrGate:
+    """Standard error of the processes a command starts, passed on until the first interrupt
+    and dropped after it (their shutdown tracebacks and log lines when the cluster is torn down
+    under them).
+
+    File descriptor 2 becomes a pipe that the child processes inherit and a thread forwards to
+    the real standard error; rovlab's own messages (``sys.stderr``) go to the real one directly.
+    Only for the console script (a test calling `main` in-process keeps its streams).
+    """
+
+    def __init__(self):
+        self.open = True
+        self._saved_fd = os.dup(2)
+        self._saved_stderr = sys.stderr
+        r, w = os.pipe()
+        os.dup2(w, 2)
+        os.close(w)
+        self._r = r
+        sys.stderr = open(os.dup(self._saved_fd), "w", buffering=1, encoding=getattr(sys.stderr, "encoding", None)
+                          or "utf-8", errors="backslashreplace", closefd=True)
+        self._thread = threading.Thread(target=self._forward, name="rovlab stderr gate", daemon=True)
+        self._thread.start()
+
+    def _forward(self) -> None:
+        while True:
+            try:
+                chunk = os.read(self._r, 65536)
+            except OSError:
+                return
+            if not chunk:
+                return
+            if self.open:
+                try:
+                    os.write(self._saved_fd, chunk)
+                except OSError:
+                    return
+
+    def close(self) -> None:
+        """Stop passing the children's output on (the first interrupt)."""
+        self.open = False
+
+
 def main(argv: Optional[list[str]] = None) -> int:
     """Entry point; returns the exit status (the console script passes it to sys.exit).
 
-    A RovlabError becomes one message on stderr and status 2; usage errors keep click's status 2.
+    A RovlabError (or a disk fault) becomes one message on stderr and status 2; usage errors keep
+    click's status 2; an interrupt is status 130 (0 if the result was already complete).
     """
-    import signal
-
-    def _terminate(signum, frame):  # SIGTERM: unwind like Ctrl-C, so temporary output is removed
-        raise KeyboardInterrupt
-
-    previous = None
+    as_command = argv is None
+    if argv is None:
+        argv = sys.argv[1:]
+    _common.RUN = _common.RunState()
+    interrupts = _Interrupts()
+    previous = _install(interrupts)
+    if as_command and argv and argv[0] in _DASK_COMMANDS and os.name == "posix":
+        try:
+            interrupts.gate = _StderrGate()
+        except OSError:  # pragma: no cover - no pipe: the children write to stderr as they are
+            interrupts.gate = None
     try:
-        previous = signal.signal(signal.SIGTERM, _terminate)
-    except ValueError:  # not the main thread (e.g. called from a worker): leave signals alone
-        pass
-    try:
-        rv = app(args=argv, standalone_mode=False, prog_name="rovlab")
-        # typer (standalone_mode=False) turns Ctrl-C into a *returned* exit code (click's Abort
-        # handling); a command returns None otherwise
+        with _dask_workers_quiet(argv):
+            rv = app(args=list(argv), standalone_mode=False, prog_name="rovlab")
+        # typer (standalone_mode=False) turns Ctrl-C into a *returned* exit code (130); a command
+        # returns None otherwise
         if isinstance(rv, int) and rv != 0:
             if rv == 130:
-                err_console.print("rovlab: interrupted (nothing half-written was left at --out)", markup=False)
+                line, rv = _interrupt_line()
+                err_console.print(line, markup=False, highlight=False)
             return rv
     except RovlabError as exc:
         err_console.print(f"rovlab: error: {exc}", style="bold red", markup=False, highlight=False)
         return 2
     except (typer.Abort, KeyboardInterrupt):
-        err_console.print("rovlab: interrupted (nothing half-written was left at --out)", markup=False)
-        return 130
+        line, rc = _interrupt_line()
+        err_console.print(line, markup=False, highlight=False)
+        return rc
     except typer.Exit as exc:  # --help and friends
         return int(getattr(exc, "exit_code", 0) or 0)
     except _USAGE_ERRORS as exc:  # usage errors (typer >= 0.29 vendors click; older typer uses click)
         show = getattr(exc, "show", None)
         show() if show else err_console.print(f"rovlab: error: {exc}", markup=False)
         return int(getattr(exc, "exit_code", 2))
+    except MemoryError as exc:  # a size no check foresaw: say so, without a traceback
+        err_console.print(f"rovlab: error: out of memory ({exc or 'the computation is too large'}); nothing "
+                          "half-written was left; make the problem smaller (a shorter --duration, a coarser grid)",
+                          style="bold red", markup=False, highlight=False)
+        return 2
+    except OSError as exc:  # a disk fault outside an output folder's own handling
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        err_console.print(f"rovlab: error: {exc.strerror or exc}{where}", style="bold red", markup=False,
+                          highlight=False)
+        return 2
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        if as_command:
+            # the process ends now: a late signal must not turn into a traceback at exit, nor,
+            # after an interrupt, the exit handlers of a half-started or half-closed dask
+            # cluster (distributed's close_clusters asserts on workers still starting)
+            for s in previous:
+                signal.signal(s, signal.SIG_IGN)
+            if not interrupts.count:
+                interrupts.restore()
+        else:
+            for s, h in previous.items():
+                signal.signal(s, h)
+            interrupts.restore()
     return 0
 
 

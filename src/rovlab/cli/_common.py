@@ -1,11 +1,15 @@
-"""What every ``rovlab`` command shares: the typer apps, the consoles and the option parsers."""
+"""What every ``rovlab`` command shares: the typer apps, the consoles, the option parsers and
+checkers (every option is checked before any work, and a bad one is named with what it allows)
+and the output-folder handling of the commands that take ``--out``."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
+from typing import Iterator, Optional
 
 import numpy as np
 import typer
@@ -101,3 +105,117 @@ def _emit(result: dict, as_json: bool, human) -> None:
         out_console.file.write(json.dumps(result, indent=2, default=str) + "\n")
     else:
         human(result)
+
+
+# ----------------------------------------------------------------------------- option checks
+#: a seed is a whole number that fits a signed 64-bit integer (netCDF attributes, numpy)
+SEED_MAX = 2**63 - 1
+
+
+def _choice(value: Optional[str], option: str, allowed) -> Optional[str]:
+    """``value`` if it is one of ``allowed`` (None passes), else an InputError naming both."""
+    if value is None or value in allowed:
+        return value
+    raise InputError(f"{option}: {value!r}; choose one of {', '.join(allowed)}")
+
+
+def _number(value: Optional[float], option: str, *, unit: str = "", minimum: float | None = None,
+            above: float | None = None, maximum: float | None = None) -> Optional[float]:
+    """A finite number within bounds (None passes), else an InputError naming the option."""
+    if value is None:
+        return None
+    bounds = []
+    if above is not None:
+        bounds.append(f"> {above:g}")
+    if minimum is not None:
+        bounds.append(f">= {minimum:g}")
+    if maximum is not None:
+        bounds.append(f"<= {maximum:g}")
+    want = "a finite number" + (" " + " and ".join(bounds) if bounds else "") + (f" {unit}" if unit else "")
+    if not math.isfinite(value) or (above is not None and not value > above) or \
+            (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
+        raise InputError(f"{option}: {value:g}; must be {want}")
+    return value
+
+
+def _whole(value: Optional[int], option: str, minimum: int, maximum: int) -> Optional[int]:
+    """A whole number in [minimum, maximum] (None passes)."""
+    if value is None:
+        return None
+    if not (minimum <= value <= maximum):
+        raise InputError(f"{option}: {value}; must be a whole number from {minimum:,} to {maximum:,}")
+    return value
+
+
+def _seed(value: Optional[int], option: str = "--seed") -> Optional[int]:
+    if value is None:
+        return None
+    if not (0 <= value <= SEED_MAX):
+        raise InputError(f"{option}: {value}; must be a whole number from 0 to 2^63 - 1 ({SEED_MAX})")
+    return value
+
+
+def _formats(text: str, allowed=("nc", "csv", "mat")) -> tuple:
+    """``--formats nc,csv``: at least one, each known, duplicates dropped."""
+    parts = [p.strip() for p in (text or "").split(",")]
+    fmts = tuple(dict.fromkeys(p for p in parts if p))
+    if not fmts:
+        raise InputError(f"--formats: {text!r} names no format; give one or more of {', '.join(allowed)}, "
+                         "comma-separated")
+    bad = [f for f in fmts if f not in allowed]
+    if bad:
+        raise InputError(f"--formats: unknown {', '.join(map(repr, bad))}; choose from {', '.join(allowed)}")
+    return fmts
+
+
+def _existing_file(path: Optional[Path], option: str) -> Optional[Path]:
+    if path is None:
+        return None
+    if not Path(path).exists():
+        raise InputError(f"{option}: {path} does not exist")
+    if Path(path).is_dir():
+        raise InputError(f"{option}: {path} is a folder; give a file")
+    return path
+
+
+# ------------------------------------------------------------------------------ output folders
+OVERWRITE_HELP = ("Use --out even if it holds files rovlab did not write or another command's result: "
+                  "rovlab's files there are replaced, every other file is kept (moved into the new result).")
+
+
+@dataclass
+class RunState:
+    """What `rovlab.cli.main` needs to know about the running command when it is interrupted."""
+
+    out: Optional[Path] = None
+    policy: object = None
+    #: the result is in place (an interrupt now loses nothing: exit 0)
+    complete: bool = False
+    #: the line an interrupt prints instead of the generic one (a sweep: how many cases are saved)
+    interrupt_note: Optional[str] = None
+    notes: list = field(default_factory=list)
+
+    @property
+    def result_complete(self) -> bool:
+        return self.complete or bool(getattr(self.policy, "complete", False))
+
+
+#: reset by `rovlab.cli.main` for each command
+RUN = RunState()
+
+
+def _note(text: str) -> None:
+    err_console.print(f"note: {text}", markup=False, highlight=False)
+
+
+@contextlib.contextmanager
+def output_folder(out: Path, kind: str, overwrite: bool) -> Iterator[object]:
+    """Check ``--out`` before the work (`rovlab._io.check_output_directory`) and set the policy
+    the library's writers of this folder follow (kind, ``--overwrite``); yields the policy."""
+    from rovlab._io import check_output_directory, output_policy
+
+    RUN.out = Path(out)
+    with output_policy(out, kind=kind, overwrite=overwrite, hint="pass --overwrite", report=_note) as pol:
+        RUN.policy = pol
+        check_output_directory(out)
+        yield pol

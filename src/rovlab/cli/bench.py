@@ -6,7 +6,7 @@ import typer
 from rich.table import Table
 
 from rovlab.errors import InputError
-from rovlab.cli._common import _emit, bench_app, out_console
+from rovlab.cli._common import _emit, _whole, bench_app, out_console
 
 
 @bench_app.command("sim")
@@ -18,10 +18,9 @@ def bench_sim(
     """60 s at 100 Hz of the RRC ROV II with PD, thruster lag and tether, against peers."""
     from rovlab.bench.sim import run
 
-    if repeat < 1:
-        raise InputError("--repeat must be >= 1")
+    _whole(repeat, "--repeat", 1, 1000)
     if not peer_seconds > 0 or peer_seconds > 60:
-        raise InputError("--peer-seconds must be in (0, 60]")
+        raise InputError(f"--peer-seconds: {peer_seconds:g}; must be a number in (0, 60] s")
     _emit(run(repeat=repeat, peer_seconds=peer_seconds), as_json, _print_bench_sim)
 
 
@@ -47,8 +46,7 @@ def bench_analysis(
     """The whole coupling analysis of the RRC ROV II at 1000 frequencies; frequency response vs python-control."""
     from rovlab.bench.analysis import run
 
-    if repeat < 1:
-        raise InputError("--repeat must be >= 1")
+    _whole(repeat, "--repeat", 1, 1000)
     _emit(run(repeat=repeat), as_json, _print_bench_analysis)
 
 
@@ -69,8 +67,7 @@ def bench_mpc(
     """One constrained Laguerre-MPC step (constraints active) against QP peers (and do-mpc if installed)."""
     from rovlab.bench.mpc import run
 
-    if repeat < 10:
-        raise InputError("--repeat must be >= 10")
+    _whole(repeat, "--repeat", 10, 1_000_000)
     _emit(run(repeat=repeat), as_json, _print_bench_mpc)
 
 
@@ -96,8 +93,7 @@ def bench_hinf(
     """H-infinity synthesis on paper 001's generalised plant against python-control's hinfsyn."""
     from rovlab.bench.hinf import run
 
-    if repeat < 1:
-        raise InputError("--repeat must be >= 1")
+    _whole(repeat, "--repeat", 1, 1000)
     _emit(run(repeat=repeat), as_json, _print_bench_hinf)
 
 

@@ -11,7 +11,18 @@ import numpy as np
 import typer
 
 from rovlab.errors import InputError
-from rovlab.cli._common import VEHICLE_HELP, _current, _floats, _load, app, err_console
+from rovlab.cli._common import (OVERWRITE_HELP, VEHICLE_HELP, _choice, _current, _existing_file, _floats, _load,
+                                _number, _whole, app, err_console, output_folder)
+
+AT = ("hover", "velocity", "current")
+INPUTS = ("tau", "tau_c", "thrust")
+OUTPUTS = ("nu", "eta", "state")
+METHODS = ("analytic", "central")
+PLANTS = ("tau_c", "tau", "actuated")
+#: frequency grid points one analysis may compute (each a full coupling analysis of the plant)
+MAX_OMEGA = 100_000
+#: the sample time of the linear-vs-nonlinear validation run (rovlab.studies.linear_validation)
+VALIDATION_DT = 0.01
 
 
 @app.command()
@@ -28,8 +39,37 @@ def linearize(
     validate: bool = typer.Option(True, help="Also compare linear and nonlinear responses (paper 001 Fig. 11)."),
     duration: float = typer.Option(40.0, help="Length of the validation run (s)."),
     out: Path = typer.Option(..., help="Output folder (written only when complete)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ):
     """Linearise about an operating point; write linear_model.json, .mat and the Fig. 11 check."""
+    _choice(at, "--at", AT)
+    _choice(inputs, "--inputs", INPUTS)
+    _choice(outputs, "--outputs", OUTPUTS)
+    _choice(method, "--method", METHODS)
+    if nu0 is not None and at != "velocity":
+        raise InputError("--nu0 applies to --at velocity only")
+    if current is not None and at != "current":
+        raise InputError("--current applies to --at current only")
+    if at == "current" and current is None:
+        raise InputError("--at current needs --current SPEED,ATTACK,SIDESLIP")
+    nu = _floats(nu0, 6, "--nu0")
+    cur = _current(current) if current is not None else None
+    if thruster_states and inputs == "tau":
+        raise InputError("--thruster-states needs --inputs tau_c or thrust (the thrust states sit between "
+                         "the commanded and the delivered forces)")
+    if validate:
+        _number(duration, "--duration", unit="s", above=0)
+        k = duration / VALIDATION_DT
+        if abs(k - round(k)) > 1e-6 * max(1.0, k):
+            raise InputError(f"--duration: {duration:g} s; must be a whole multiple of the validation run's "
+                             f"sample time {VALIDATION_DT:g} s")
+    with output_folder(out, "linearize", overwrite):
+        _linearize(vehicle, at, nu, cur, inputs, outputs, thruster_states, method, validate, duration, out,
+                   overwrite)
+
+
+def _linearize(vehicle, at, nu, cur, inputs, outputs, thruster_states, method, validate, duration, out,
+               overwrite):
     import scipy.io
 
     from rovlab._io import atomic_directory
@@ -37,26 +77,15 @@ def linearize(
     from rovlab.plot import plot_linear_vs_nonlinear, save_figure
     from rovlab.studies.linear_validation import FIG11_NU0, linear_vs_nonlinear
 
-    from rovlab._io import check_output_directory
-
-    check_output_directory(out)
-    if nu0 is not None and at != "velocity":
-        raise InputError("--nu0 applies to --at velocity only")
-    if current is not None and at != "current":
-        raise InputError("--current applies to --at current only")
     v = _load(vehicle)
     if at == "hover":
         op = OperatingPoint.hover()
     elif at == "velocity":
-        op = OperatingPoint.constant_velocity(_floats(nu0, 6, "--nu0") if nu0 else FIG11_NU0)
-    elif at == "current":
-        if current is None:
-            raise InputError("--at current needs --current SPEED,ATTACK,SIDESLIP")
-        op = OperatingPoint.in_current(*_current(current))
+        op = OperatingPoint.constant_velocity(nu if nu is not None else FIG11_NU0)
     else:
-        raise InputError(f"--at: {at!r}; choose hover, velocity or current")
+        op = OperatingPoint.in_current(*cur)
     lm = _lin(v, op, inputs=inputs, outputs=outputs, thruster_states=thruster_states, method=method)
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, kind="linearize", overwrite=overwrite) as tmp:
         d = lm.to_dict()
         (tmp / "linear_model.json").write_text(json.dumps(d, indent=2) + "\n")
         scipy.io.savemat(tmp / "linear_model.mat", {"A": lm.A, "B": lm.B, "C": lm.C, "D": lm.D,
@@ -97,21 +126,25 @@ def analyze(
     omega_max: float = typer.Option(1e2, help="Highest grid frequency (rad/s)."),
     n_omega: int = typer.Option(1000, help="Grid points (log-spaced)."),
     out: Path = typer.Option(..., help="Output folder (written only when complete)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ):
     """Coupling analysis and design scaling: figures and analysis.json."""
-    from rovlab.coupling.analysis import analyze_response, analyze_vehicle
-    from rovlab.coupling.frequency import frequency_grid
-    from rovlab.coupling.matrix_file import read_gain_matrix
-    from rovlab._io import atomic_directory, check_output_directory
-    from rovlab.plot.coupling import write_coupling_figures
-
-    check_output_directory(out)
     if vehicle is not None and matrix is not None:
         raise InputError("give --vehicle or --matrix, not both")
+    _existing_file(matrix, "--matrix")
+    _choice(plant, "--plant", PLANTS)
     if not (omega0 > 0 and math.isfinite(omega0)):
         raise InputError(f"--omega0 must be a positive frequency in rad/s, got {omega0}")
+    _number(omega_min, "--omega-min", unit="rad/s", above=0)
+    _number(omega_max, "--omega-max", unit="rad/s", above=0)
+    _whole(n_omega, "--n-omega", 2, MAX_OMEGA)
     if not (0 < omega_min < omega_max) or n_omega < 2:
         raise InputError("--omega-min/--omega-max/--n-omega: need 0 < min < max and at least 2 points")
+    if matrix is None:
+        from rovlab.coupling.sizes import check_analysis_size
+
+        # 6 x 6 bounds every vehicle plant (tau_c, tau; the actuated plant has the controlled DOFs)
+        check_analysis_size(n_omega, 6, 6)
     sizes = None
     if blocks is not None:
         try:
@@ -120,6 +153,17 @@ def analyze(
             raise InputError(f"--blocks: expected sizes like 3,3, got {blocks!r}") from None
         if any(b < 1 for b in sizes):
             raise InputError(f"--blocks: sizes must be >= 1, got {blocks!r}")
+    with output_folder(out, "analyze", overwrite):
+        _analyze(vehicle, matrix, plant, omega0, sizes, omega_min, omega_max, n_omega, out, overwrite)
+
+
+def _analyze(vehicle, matrix, plant, omega0, sizes, omega_min, omega_max, n_omega, out, overwrite):
+    from rovlab.coupling.analysis import analyze_response, analyze_vehicle
+    from rovlab.coupling.frequency import frequency_grid
+    from rovlab.coupling.matrix_file import read_gain_matrix
+    from rovlab._io import atomic_directory
+    from rovlab.plot.coupling import write_coupling_figures
+
     if matrix is not None:
         gm = read_gain_matrix(matrix)
         n = gm.G.shape[0]
@@ -133,7 +177,7 @@ def analyze(
         an = analyze_vehicle(v, plant=plant, omega0=omega0, blocks=sizes,
                              omega=frequency_grid(omega_min, omega_max, n_omega))
     d = an.to_dict()
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, kind="analyze", overwrite=overwrite) as tmp:
         (tmp / "analysis.json").write_text(json.dumps(d, indent=1, allow_nan=False) + "\n")
         (tmp / "figures").mkdir()
         stems = write_coupling_figures(an, tmp / "figures")

@@ -10,11 +10,14 @@ import numpy as np
 import typer
 
 from rovlab.errors import InputError, RovlabError, SimulationDiverged
-from rovlab.cli._common import VEHICLE_HELP, _current, _floats, _load, _parse_assignment, _progress, app, err_console
+from rovlab.cli._common import (OVERWRITE_HELP, VEHICLE_HELP, _choice, _current, _floats, _formats, _load, _number,
+                                _parse_assignment, _progress, _seed, _whole, app, err_console, output_folder)
 from rovlab.presets import CONTROLLERS as _CLOSED_LOOP
 from rovlab.presets import PRESETS
 
 CONTROLLERS = _CLOSED_LOOP + ("open-loop",)
+THRUSTER_MODELS = ("static", "first_order", "dc_motor")
+TETHER_MODELS = ("fit", "solver")
 
 
 @app.command()
@@ -41,57 +44,85 @@ def simulate(
     noise: Optional[float] = typer.Option(None, help="Measurement noise standard deviation on every signal (default the scenario's: none)."),
     seed: Optional[int] = typer.Option(None, help="Noise seed (default the scenario's: 0)."),
     formats: str = typer.Option("nc,csv,mat", help="Result formats: any of nc, csv, mat."),
+    record_every: int = typer.Option(1, "--record-every", help="Record every N-th integration step (of --dt) and the "
+                                     "last one; 1 records all. The run still integrates every step; a long run "
+                                     "needs it (1e5 s at 0.01 s: --record-every 1000 records every 10 s)."),
     out: Path = typer.Option(..., help="Output folder (written only when complete)."),
+    overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ):
     """Simulate the nonlinear vehicle: open-loop thrust, or any controller designed for the vehicle."""
+    # every option first, before anything is loaded or run
+    _choice(controller, "--controller", CONTROLLERS)
+    _choice(thruster_model, "--thruster-model", THRUSTER_MODELS)
+    _choice(tether_model, "--tether-model", TETHER_MODELS)
+    _number(duration, "--duration", unit="s", above=0)
+    _number(dt, "--dt", unit="s", above=0)
+    _number(controller_dt, "--controller-dt", unit="s", above=0)
+    _number(drift_time, "--drift-time", unit="s", minimum=0)
+    _number(noise, "--noise", minimum=0)
+    _seed(seed)
+    _whole(record_every, "--record-every", 1, 2**62)
+    fmts = _formats(formats)
+    eta_ref = None if setpoint is None else tuple(_floats(setpoint, 6, "--setpoint"))
+    cur = None if current is None else _current(current)
+    drift = None if boat_drift is None else tuple(_floats(boat_drift, 2, "--boat-drift"))
+    params = {}
+    for item in set_ or ():
+        k, val = _parse_assignment(item)
+        params[k] = val
+    if controller in _CLOSED_LOOP and (thrust is not None or voltage is not None):
+        raise InputError("--thrust/--voltage are for --controller open-loop")
+    if controller == "open-loop":
+        if params:
+            raise InputError("--set is for the closed-loop controllers, not --controller open-loop")
+        if (thrust is None) == (voltage is None):
+            raise InputError("--controller open-loop needs exactly one of --thrust or --voltage")
+    from rovlab.sim.scenario import PRESETS as _SCENARIOS, load_scenario
+
+    if scenario not in _SCENARIOS and Path(scenario).suffix and not Path(scenario).is_file():
+        raise InputError(f"--scenario: {scenario} does not exist (a preset: {', '.join(_SCENARIOS)}, or a "
+                         ".toml / .json file of Scenario fields)")
+    sc = load_scenario(
+        scenario, duration=duration, dt=dt, controller_dt=controller_dt, eta_ref=eta_ref, current=cur,
+        tether=tether, tether_model=tether_model, boat_drift=drift, drift_time=drift_time,
+        noise_std=None if noise is None else (noise,) * 12, seed=seed,
+        name="open-loop" if controller == "open-loop" else None)
+    _seed(sc.seed, "--seed (the scenario's seed)")
+    with output_folder(out, "simulate", overwrite):  # --out checked before the run, not after it
+        _simulate(vehicle, controller, params, thrust, voltage, thruster_model, sc, fmts, out, overwrite,
+                  record_every)
+
+
+def _simulate(vehicle, controller, params, thrust, voltage, thruster_model, sc, fmts, out, overwrite,
+              record_every=1):
     from rovlab.control.open_loop import ConstantThrust
     from rovlab._io import atomic_directory
     from rovlab.plot import plot_states, plot_thrust, save_figure
+    from rovlab.sim.simulate import check_size, check_step
     from rovlab.sim.simulate import simulate as _sim
 
-    from rovlab._io import check_output_directory
-
-    check_output_directory(out)  # before the run, not after it
-    from rovlab.sim.scenario import load_scenario
-
-    sc = load_scenario(
-        scenario, duration=duration, dt=dt, controller_dt=controller_dt,
-        eta_ref=None if setpoint is None else tuple(_floats(setpoint, 6, "--setpoint")),
-        current=None if current is None else _current(current), tether=tether, tether_model=tether_model,
-        boat_drift=None if boat_drift is None else tuple(_floats(boat_drift, 2, "--boat-drift")),
-        drift_time=drift_time, noise_std=None if noise is None else (noise,) * 12, seed=seed,
-        name="open-loop" if controller == "open-loop" else None)
     v = _load(vehicle, thruster_model)
     if sc.tether:
         from rovlab.sim.tether import with_tether
 
         if sc.tether_model == "fit":
             v = with_tether(v)
+    # before the design: the record's memory on this machine, the step against the fastest mode
+    check_size(v, sc, record_every)
+    check_step(v, sc.dt)
     n = v.n_thrusters
-    params = {}
-    for item in set_ or ():
-        k, val = _parse_assignment(item)
-        params[k] = val
     design = None
     if controller in _CLOSED_LOOP:
         from rovlab.presets import design_controller
 
-        if thrust or voltage:
-            raise InputError("--thrust/--voltage are for --controller open-loop")
         try:
             design = design_controller(v, controller, params=params, dt=sc.controller_dt)
         except InputError as exc:
             raise InputError(f"--controller {controller}: {exc}") from None
         ctrl = design.controller
-    elif controller == "open-loop":
-        if params:
-            raise InputError("--set is for the closed-loop controllers, not --controller open-loop")
-        if (thrust is None) == (voltage is None):
-            raise InputError("--controller open-loop needs exactly one of --thrust or --voltage")
+    else:
         f = _floats(thrust, n, "--thrust") if thrust else v.thrust_for_voltage(_floats(voltage, n, "--voltage"))
         ctrl = ConstantThrust(f)
-    else:
-        raise InputError(f"--controller: {controller!r}; choose one of {', '.join(CONTROLLERS)}")
     holding = None
     loop = PRESETS[controller].loop if controller in PRESETS else None
     if design is not None and (loop == "position" or not np.any(sc.nu_ref)):
@@ -102,14 +133,11 @@ def simulate(
         holding = holding_demand(v, sc, eta=None if loop == "position" else start)
         for problem in holding.problems:
             err_console.print(f"note: {problem}", markup=False)
-    fmts = tuple(x.strip() for x in formats.split(",") if x.strip())
-    bad = [x for x in fmts if x not in ("nc", "csv", "mat")]
-    if bad:
-        raise InputError(f"--formats: unknown {bad}; choose from nc, csv, mat")
     with _progress() as prog:
         task = prog.add_task(f"simulating {sc.duration:g} s", total=1.0)
         try:
-            res = _sim(v, ctrl, sc, progress=lambda fr: prog.update(task, completed=fr))
+            res = _sim(v, ctrl, sc, progress=lambda fr: prog.update(task, completed=fr),
+                       record_every=record_every)
         except SimulationDiverged as exc:
             if holding is None or not holding.problems:
                 raise
@@ -117,11 +145,19 @@ def simulate(
             raise RovlabError(f"simulation diverged at t = {exc.t:.4g} s ({exc.signal} = {exc.value:.4g}, "
                               f"{exc.reason}): {v.name} cannot hold this set point: "
                               + "; ".join(holding.problems)) from None
-    with atomic_directory(out) as tmp:
+    with atomic_directory(out, kind="simulate", overwrite=overwrite) as tmp:
         res.save(tmp, formats=fmts)
         save_figure(plot_states(res, "nu"), tmp, "velocities")
         save_figure(plot_states(res, "eta"), tmp, "pose")
         save_figure(plot_thrust(res), tmp, "thrust")
+        from rovlab.metrics.performance import performance_metrics
+
+        loop = PRESETS[controller].loop if controller in PRESETS else "position"
+        metrics = performance_metrics(res, v, loop=loop, holding=holding)
+        if controller == "open-loop":
+            metrics["stable"] = None  # no set point is held in open loop: no verdict
+            metrics["ranked"], metrics["rank_reason"] = False, "not ranked: open loop"
+            metrics["verdict"]["summary"] = "open loop: no set point is held, no verdict"
         X = res.groups["state"].values
         summary = {
             "controller": ctrl.name, "duration": sc.duration,
@@ -129,17 +165,11 @@ def simulate(
             "final_position_error": float(np.linalg.norm(X[-1, 6:9] - np.asarray(sc.eta_ref[:3])))
             if controller != "open-loop" else None,
             "max_abs_thrust": float(np.abs(res.groups["thrust"].values).max()),
+            "stable": metrics["stable"], "verdict": metrics["verdict"]["summary"],
+            "record_every": record_every, "record_interval": res.record_interval,
             "events": list(res.events), "provenance": dict(res.provenance),
         }
         (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-        from rovlab.metrics.performance import performance_metrics
-
-        loop = PRESETS[controller].loop if controller in PRESETS else "position"
-        metrics = performance_metrics(res, v, loop=loop)
-        if controller == "open-loop":
-            metrics["stable"] = None  # no set point is held in open loop: no verdict
-        if holding is not None:
-            metrics["holding"] = holding.to_dict()
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
         if design is not None:
             (tmp / "design.json").write_text(json.dumps(design.to_dict(), indent=2, default=str) + "\n")
@@ -154,3 +184,8 @@ def simulate(
                               f"controlled DOFs only", markup=False)
         vd = metrics["verdict"]
         err_console.print(f"stable: {metrics['stable']} ({vd['criterion']})", markup=False)
+        # what the run did, in one line: "cannot hold: ...", "did not move: ...", "not stable: ..."
+        err_console.print(f"verdict: {vd['summary']}", markup=False)
+    if record_every > 1:
+        err_console.print(f"note: recorded every {record_every} steps ({res.record_interval:g} s); peaks and rates in "
+                          "metrics.json are over the recorded samples (rovlab.metrics.performance)", markup=False)

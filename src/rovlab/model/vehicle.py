@@ -24,6 +24,10 @@ from rovlab.vehicles.spec import VehicleSpec, load_vehicle_spec
 from rovlab.signals import ETA_NAMES, ETA_UNITS, NU_NAMES, NU_UNITS, Channels, controlled_dofs
 
 
+#: translational added mass above this multiple of the displaced water's mass is refused
+MAX_ADDED_MASS_RATIO = 100.0
+
+
 def added_mass_matrix(spec: VehicleSpec) -> np.ndarray:
     """M_A (positive, as it enters M = M_RB + M_A) from the vehicle file's added-mass table."""
     am = spec.added_mass
@@ -104,6 +108,17 @@ class Vehicle:
         except VehicleFileError as exc:
             raise VehicleFileError(source if exc.path == "<vehicle>" else exc.path, exc.problems) from None
         M = M_RB + M_A
+        # a body's added mass is of the order of the water it displaces (0.05-1.4 times on the
+        # shipped and test vehicles); far beyond, a mass or an added mass is off by orders
+        displaced = float(rb.buoyancy) / spec.environment.gravity
+        heavy = [i for i in range(3) if M_A[i, i] > MAX_ADDED_MASS_RATIO * displaced]
+        if heavy:
+            i = heavy[0]
+            raise VehicleFileError(source, [(
+                "added_mass", f"{M_A[i, i]:.4g} kg of added mass in {('surge', 'sway', 'heave')[i]} is "
+                f"{M_A[i, i] / displaced:.3g} times the {displaced:.4g} kg of water the vehicle displaces "
+                f"(rigid_body.buoyancy / g; its mass is {rb.mass:g} kg): more than {MAX_ADDED_MASS_RATIO:g} times is "
+                "no open-frame vehicle; check rigid_body.mass, buoyancy and the added mass (units: kg)")])
         eig = np.linalg.eigvalsh(0.5 * (M + M.T))
         if eig.min() <= 0:
             raise VehicleFileError(source, [(

@@ -86,7 +86,8 @@ def holding_demand(vehicle, scenario, *, eta=None, tilt_limit_deg: float = TILT_
     """
     x = vehicle.zero_state()
     x[6:12] = np.asarray(scenario.eta_ref if eta is None else eta, float)
-    d = np.asarray(scenario.disturbances()[-1], float)
+    # the last sample only (the whole run's disturbances of a 1e7-sample scenario are 0.9 GB)
+    d = np.asarray(scenario.disturbances(scenario.n_samples - 1)[-1], float)
     nu_dot = vehicle.f(0.0, x, np.zeros(vehicle.n_thrusters), d)[:6]
     tau = -np.asarray(vehicle.M, float) @ nu_dot
     tau[np.abs(tau) < 1e-9 * max(1.0, float(np.abs(tau).max()))] = 0.0

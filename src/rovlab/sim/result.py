@@ -313,7 +313,9 @@ class SimResult:
     ----------
     time : array_like, shape (n_time,)
         Sample instants in s, strictly increasing and finite (at least one sample).  Copied
-        into a read-only ``float64`` array.
+        into a read-only ``float64`` array.  A simulation recorded every k-th integration step
+        (``record_every``) has samples k steps apart, and its last interval may be shorter (the
+        final step is always recorded).
     groups : mapping of str to SignalGroup, or iterable of SignalGroup
         The signal groups, each with ``n_time`` rows; a mapping's keys must equal the groups'
         names.  Stored, in the given order, as a read-only :class:`types.MappingProxyType`.
@@ -421,6 +423,20 @@ class SimResult:
     def n_time(self) -> int:
         """Number of time samples."""
         return self.time.size
+
+    @property
+    def record_every(self) -> int:
+        """Integration steps per recorded sample (``simulate(..., record_every=k)``; provenance
+        ``record_every``; 1 when the result does not say, as before the option existed)."""
+        return int(self.provenance.get("record_every", 1))
+
+    @property
+    def record_interval(self) -> float:
+        """Seconds between recorded samples (the last interval may be shorter: the final step is
+        always recorded); from the provenance, else the first time step."""
+        if "record_interval" in self.provenance:
+            return float(self.provenance["record_interval"])
+        return float(self.time[1] - self.time[0]) if self.time.size > 1 else 0.0
 
     @property
     def signal_names(self) -> tuple[str, ...]:
@@ -671,9 +687,16 @@ class SimResult:
         encoding = {name: {"_FillValue": None} for name in ds.data_vars}
         encoding["time"] = {"_FillValue": None}
         _require_h5py()
-        return atomic_write(
-            path, lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf", encoding=encoding)
-        )
+
+        def _write(tmp: Path) -> None:
+            # built in memory and written with plain file I/O: HDF5 writing to a full disk leaves
+            # a file object whose later clean-up crashes the process (segfault) instead of
+            # raising; this way a full disk is an ordinary OSError (ENOSPC) from ``write``
+            data = ds.to_netcdf(None, engine="h5netcdf", encoding=encoding)
+            with open(tmp, "wb") as fh:
+                fh.write(data)
+
+        return atomic_write(path, _write)
 
     @classmethod
     def from_netcdf(cls, path: str | os.PathLike[str]) -> SimResult:

@@ -141,8 +141,10 @@ class Scenario:
     def n_steps(self) -> int:
         return self.n_samples * self.substeps
 
-    def sample_times(self) -> np.ndarray:
-        return np.arange(self.n_samples) * self.controller_dt
+    def sample_times(self, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """The controller instants of samples ``start .. stop - 1`` (default all)."""
+        stop = self.n_samples if stop is None else stop
+        return np.arange(start, stop) * self.controller_dt
 
     def initial_state(self, n_states: int) -> np.ndarray:
         x = np.zeros(n_states)
@@ -153,18 +155,20 @@ class Scenario:
             x[: x0.size] = x0
         return x
 
-    def references(self, x0: np.ndarray) -> np.ndarray:
-        """(n_samples, 12) references [nu_ref; eta_ref] at the controller instants."""
-        t = self.sample_times()
+    def references(self, x0: np.ndarray, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """(n, 12) references [nu_ref; eta_ref] at the controller instants of samples ``start ..
+        stop - 1`` (default all: n = n_samples); the simulator takes them a block at a time."""
+        t = self.sample_times(start, stop)
         before = np.asarray(self.eta_ref0 if self.eta_ref0 is not None else x0[6:12], float)
         R = np.empty((t.size, 12))
         R[:, 0:6] = np.asarray(self.nu_ref, float)
         R[:, 6:12] = np.where((t >= self.t_step)[:, None], np.asarray(self.eta_ref, float), before)
         return R
 
-    def disturbances(self) -> np.ndarray:
-        """(n_samples, 11) disturbance vectors [v_c^n; boat dx, dy; external wrench]."""
-        t = self.sample_times()
+    def disturbances(self, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """(n, 11) disturbance vectors [v_c^n; boat dx, dy; external wrench] at samples ``start ..
+        stop - 1`` (default all)."""
+        t = self.sample_times(start, stop)
         D = np.zeros((t.size, D_SIZE))
         D[:, 0:3] = current_velocity_ned(*self.current)
         # drift_time = 0: the boat is already at its drifted position at t = 0
@@ -175,9 +179,17 @@ class Scenario:
         return D
 
     def noise(self) -> np.ndarray:
-        """(n_samples, 12) seeded measurement noise."""
+        """(n_samples, 12) seeded measurement noise (`noise_blocks` in one block)."""
+        return next(self.noise_blocks(self.n_samples))
+
+    def noise_blocks(self, block: int):
+        """The seeded measurement noise of `noise`, ``block`` samples at a time (the last block
+        shorter): the draws are made in sample order from ``numpy.random.default_rng(seed)``, so
+        the blocks joined are exactly `noise`, whatever ``block`` is."""
         rng = np.random.default_rng(self.seed)
-        return rng.standard_normal((self.n_samples, 12)) * np.asarray(self.noise_std, float)
+        std = np.asarray(self.noise_std, float)
+        for a in range(0, self.n_samples, max(1, int(block))):
+            yield rng.standard_normal((min(block, self.n_samples - a), 12)) * std
 
 
 def station_keeping_step(eta_ref=(1.0, 1.0, 0.5, 0.0, 0.0, 0.5), duration=60.0, **kw) -> Scenario:
@@ -201,20 +213,22 @@ PRESETS = {
 
 
 def _read_scenario_file(path) -> dict:
-    import json
-    import tomllib
     from pathlib import Path
 
+    from rovlab._validate import load_json, load_toml, read_input_bytes
+
     path = Path(path)
+    kind = "JSON" if path.suffix.lower() == ".json" else "TOML"
     try:
-        text = path.read_bytes()
+        # bounded: a huge or deeply nested file is refused before it is parsed
+        text = read_input_bytes(path).decode("utf-8")
+        data = load_json(text) if kind == "JSON" else load_toml(text)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
     except OSError as exc:
-        raise InputError(f"{path}: cannot read the scenario file ({exc.strerror})") from None
-    try:
-        data = json.loads(text) if path.suffix.lower() == ".json" else tomllib.loads(text.decode())
+        raise InputError(f"{path}: cannot read the scenario file ({exc.strerror or exc})") from None
     except (ValueError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: not a valid {'JSON' if path.suffix.lower() == '.json' else 'TOML'} "
-                         f"scenario file: {exc}") from None
+        raise InputError(f"{path}: not a valid {kind} scenario file: {exc}") from None
     if not isinstance(data, dict):
         raise InputError(f"{path}: a scenario file holds a table of Scenario fields")
     return data

@@ -19,7 +19,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from rovlab.errors import VehicleFileError
+from rovlab._validate import load_toml, read_input_bytes
+from rovlab.errors import InputError, VehicleFileError
 
 SCHEMA_VERSION = 1
 
@@ -313,6 +314,16 @@ class VehicleSpec(_Strict):
                 raise ValueError(f"provenance: '{key}' names no field of the vehicle file")
         return self
 
+    @model_validator(mode="after")
+    def _plausible(self) -> "VehicleSpec":
+        """Properties no rigid body of this size has: a value off by orders of magnitude (a mass
+        of 1e-3 kg typed for 1e3, inertia in g cm^2) would otherwise reach the model and fail
+        far from its cause (`PLAUSIBILITY`)."""
+        problems = _implausible(self)
+        if problems:
+            raise ValueError("; ".join(problems))
+        return self
+
     @property
     def weight(self) -> float:
         rb = self.rigid_body
@@ -321,6 +332,42 @@ class VehicleSpec(_Strict):
     @property
     def thruster_names(self) -> tuple[str, ...]:
         return tuple(t.name for t in self.thrusters)
+
+
+#: the bounds of `VehicleSpec`'s plausibility check, generous for any open-frame vehicle (the
+#: shipped and test vehicles have radii of gyration of 0.5-0.9 times their thrusters' distance
+#: from the CG and a thrust-to-weight ratio of 0.25-3.1): radius of gyration over that distance,
+#: total thrust over weight in air, and the slack of the triangle inequality of the principal
+#: moments of inertia (I1 + I2 >= I3 holds for every rigid body)
+PLAUSIBILITY = {"gyration_radius": 10.0, "thrust_to_weight": 100.0, "triangle_tolerance": 0.01}
+
+
+def _implausible(spec: "VehicleSpec") -> list[str]:
+    """What makes ``spec`` physically meaningless, in words naming the fields (empty if nothing)."""
+    rb = spec.rigid_body
+    out = []
+    I = np.linalg.eigvalsh(rb.inertia.tensor())
+    if I[0] + I[1] < (1.0 - PLAUSIBILITY["triangle_tolerance"]) * I[2]:
+        out.append(f"rigid_body.inertia: the principal moments {np.round(I, 6).tolist()} kg m^2 break the "
+                   "triangle inequality (I1 + I2 >= I3 for every rigid body); check the values and their units")
+    rG = np.asarray(rb.r_G, float)
+    reach = max(float(np.linalg.norm(np.asarray(t.position, float) - rG)) for t in spec.thrusters)
+    if reach > 1e-3:
+        k = np.sqrt(I / rb.mass)
+        worst = int(np.argmax(k))
+        if k[worst] > PLAUSIBILITY["gyration_radius"] * reach:
+            out.append(f"rigid_body.mass = {rb.mass:g} kg with principal moments of inertia up to "
+                       f"{I[worst]:.4g} kg m^2 is a radius of gyration of {k[worst]:.3g} m, {k[worst] / reach:.0f} "
+                       f"times the {reach:.3g} m from the centre of gravity to the farthest thruster: no rigid body "
+                       "of that size is built so; "
+                       "check the mass and the inertia (units: kg, kg m^2)")
+    thrust = sum(t.max_thrust for t in spec.thrusters)
+    ratio = thrust / spec.weight
+    if ratio > PLAUSIBILITY["thrust_to_weight"]:
+        out.append(f"thrust-to-weight ratio {ratio:.3g}: the thrusters' {thrust:.4g} N (thrusters.max_thrust) against "
+                   f"a weight of {spec.weight:.4g} N (rigid_body.mass = {rb.mass:g} kg) would accelerate the vehicle "
+                   f"at up to {thrust / rb.mass:.3g} m/s^2; check the mass and the thrust limits (units: kg, N)")
+    return out
 
 
 def _has_path(obj, dotted: str) -> bool:
@@ -346,9 +393,12 @@ def _loc(loc: tuple) -> str:
 def parse_vehicle(text: str, path: str = "<string>") -> tuple[VehicleSpec, str]:
     """Parse and validate vehicle-file text; returns the spec and the SHA-256 of the text."""
     try:
-        data = tomllib.loads(text)
+        # bounded: a huge or deeply nested file is refused before the parser recurses into it
+        data = load_toml(text)
     except tomllib.TOMLDecodeError as exc:
         raise VehicleFileError(path, [("", f"not valid TOML: {exc}")]) from None
+    except InputError as exc:
+        raise VehicleFileError(path, [("", str(exc))]) from None
     try:
         spec = VehicleSpec.model_validate(data)
     except ValidationError as exc:
@@ -469,7 +519,10 @@ def load_vehicle_spec(path: str | Path | None = None) -> tuple[VehicleSpec, str,
     if p.is_dir():
         raise VehicleFileError(str(p), [("", "is a directory, not a vehicle file")])
     try:
-        text = p.read_text(encoding="utf-8")
+        # universal newlines, as Path.read_text: the file's hash does not depend on its line ends
+        text = read_input_bytes(p).decode("utf-8").replace("\r\n", "\n").replace("\r", "\n")
+    except InputError as exc:
+        raise VehicleFileError(str(p), [("", str(exc))]) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise VehicleFileError(str(p), [("", f"cannot be read: {exc}")]) from None
     spec, sha = parse_vehicle(text, str(p))

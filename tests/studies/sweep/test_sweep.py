@@ -191,20 +191,25 @@ def test_resume_into_a_folder_of_another_spec_is_refused(tmp_path, cluster):
 
 
 def test_failing_cases_are_recorded_and_the_rest_succeed(tmp_path, cluster):
+    # values a spec check can refuse (a negative gain, an unknown tether model) are refused when
+    # the spec is read (tests/robustness/test_inputs.py); what only the run finds fails its case:
+    # Kp = 0 with the rule's Ki > 0 (back-calculation on a pure integral channel needs a Tt), a
+    # start at 25 m/s
     spec_path = write_spec(tmp_path, """
         [grid]
-        "controller.Kp" = [-10, 150]
-        scenario.tether_model = ["fit", "bogus"]
+        "controller.Kp" = [0, 150]
+        scenario.x0 = [[0.0], [25.0]]
         """)
     out = tmp_path / "out"
     s = run_sweep(load_sweep_spec(spec_path), out, scheduler=cluster.scheduler_address)
     assert (s.n_cases, s.n_ok, s.n_failed) == (4, 1, 3)
     recs = {f.stem: json.loads(f.read_text()) for f in case_files(out)}
-    neg = recs["c0000"]  # Kp = -10, fit: the PID design refuses the gain
-    assert neg["status"] == "failed" and "metrics" not in neg
-    assert neg["error"]["type"] == "InputError" and "Kp must be >= 0" in neg["error"]["message"]
-    bogus = recs["c0003"]  # Kp = 150, bogus: the scenario refuses the value and names the field
-    assert bogus["status"] == "failed" and "scenario.tether_model" in bogus["error"]["message"]
+    zero = recs["c0000"]  # Kp = 0: the PID design refuses the anti-windup of a pure I channel
+    assert zero["status"] == "failed" and "metrics" not in zero
+    assert zero["error"]["type"] == "InputError" and "(Kp = 0)" in zero["error"]["message"]
+    fast = recs["c0003"]  # Kp = 150, 25 m/s: beyond the simulator's bound at once
+    assert fast["status"] == "failed" and fast["error"]["type"] == "SimulationDiverged"
+    assert "u = " in fast["error"]["message"]
     assert recs["c0002"]["status"] == "ok"
     rows = {r["case_id"]: r for r in s.rows}
     assert rows["c0000"]["error"].startswith("InputError: PIDDesign")
@@ -395,7 +400,7 @@ def test_sweep_cli_reports_progress_and_a_summary_without_a_terminal(tmp_path, c
 
     from rovlab.cli.sweep import sweep_cli
 
-    spec_path = write_spec(tmp_path, '[grid]\n"controller.Kp" = [-1, 50, 100, 150, 200, 250, 300, 350, 400, 450]\n')
+    spec_path = write_spec(tmp_path, '[grid]\n"controller.Kp" = [0, 50, 100, 150, 200, 250, 300, 350, 400, 450]\n')
     buf = io.StringIO()
     console = Console(file=buf, force_terminal=False, width=200)
     s = sweep_cli(spec_path, tmp_path / "out", scheduler=cluster.scheduler_address, console=console)
@@ -403,7 +408,7 @@ def test_sweep_cli_reports_progress_and_a_summary_without_a_terminal(tmp_path, c
     assert (s.n_ok, s.n_failed) == (9, 1)
     assert text.count("sweep: ") == 10 and "sweep: 10/10 cases (100 %)" in text
     assert "sweep summary" in text and "lowest two_norm_total" in text
-    assert "failed cases (1" in text and "Kp must be >= 0" in text
+    assert "failed cases (1" in text and "(Kp = 0)" in text
     buf.truncate(0)
     sweep_cli(spec_path, tmp_path / "out", scheduler=cluster.scheduler_address, console=console)
     assert "resuming: 10 of 10 cases" in buf.getvalue()

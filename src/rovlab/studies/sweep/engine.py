@@ -28,7 +28,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import csv
-import dataclasses
 import io
 import json
 import logging
@@ -45,7 +44,7 @@ from pathlib import Path
 from rovlab.errors import InputError, RovlabError
 from rovlab._io import OUTPUT_MARKER, atomic_write, atomic_write_json, atomic_write_text, \
     check_output_directory
-from rovlab.studies.sweep.spec import CURRENT_SPEED, SPEC_FORMAT, Case, SweepSpec, _plain, load_sweep_spec
+from rovlab.studies.sweep.spec import SPEC_FORMAT, Case, SweepSpec, _plain, load_sweep_spec
 
 __all__ = ["SweepSummary", "FunctionSweep", "run_sweep", "run_case", "run_function_case", "run_batch",
            "case_inputs", "summary_row", "DEFAULT_BATCH_SECONDS"]
@@ -143,22 +142,37 @@ def case_inputs(spec: SweepSpec, params: dict):
     InputError
         A scenario value the `Scenario` refuses (the message names the field).
     """
-    ctrl, fields, factors = {}, {}, {"added_mass": 1.0, "damping": 1.0}
+    ctrl, factors = {}, {"added_mass": 1.0, "damping": 1.0}
     for name, v in params.items():
         ns, _, p = name.partition(".")
         if ns == "controller":
             ctrl[p] = v
-        elif ns == "scenario":
-            fields[p] = tuple(v) if isinstance(v, list) else v
-        else:
+        elif ns == "vehicle":
             factors[p] = v
-    sc = spec.base_scenario()
-    speed = fields.pop(CURRENT_SPEED, None)
-    if fields:
-        sc = dataclasses.replace(sc, **fields)
-    if speed is not None:
-        sc = dataclasses.replace(sc, current=(speed, sc.current[1], sc.current[2]))
-    return ctrl, sc, factors
+    return ctrl, spec.case_scenario(params), factors
+
+
+_HOLDING: OrderedDict = OrderedDict()
+
+
+def _holding(plant, sc, loop: str):
+    """The case's holding demand (`rovlab.sim.holding.holding_demand`, as ``rovlab simulate``
+    computes it), cached per plant and scenario: a sweep of design parameters computes it once."""
+    import numpy as np
+
+    from rovlab.sim.holding import holding_demand
+
+    if loop != "position" and np.any(sc.nu_ref):
+        return None
+    key = (id(plant), json.dumps(sc.to_dict(), sort_keys=True, default=str))
+    hd = _HOLDING.get(key)
+    if hd is None:
+        # a velocity loop holding nu = 0 stays where it starts
+        start = np.zeros(6) if sc.x0 is None else np.asarray(sc.x0, float)[6:12]
+        hd = _HOLDING[key] = holding_demand(plant, sc, eta=None if loop == "position" else start)
+        while len(_HOLDING) > 64:
+            _HOLDING.popitem(last=False)
+    return hd
 
 
 def _finite(obj):
@@ -205,7 +219,9 @@ def run_case(spec: SweepSpec, case: Case) -> dict:
             plant = plant.perturbed(**factors)
         ctrl = _controller(spec, sc.controller_dt, ctrl_params)
         result = simulate(plant, ctrl, sc)
-        rec["metrics"] = _plain(_finite(performance_metrics(result, plant, loop=PRESETS[spec.controller].loop)))
+        loop = PRESETS[spec.controller].loop
+        rec["metrics"] = _plain(_finite(performance_metrics(result, plant, loop=loop,
+                                                            holding=_holding(plant, sc, loop))))
         rec["status"] = "ok"
     except Exception as exc:  # noqa: BLE001 - a failed case is a result; the sweep goes on
         rec.pop("metrics", None)

@@ -6,7 +6,13 @@ one closed-loop simulation per combination.  This module reads and checks the fi
 into a deterministic list of `Case` objects; `rovlab.studies.sweep.engine.run_sweep` runs them.
 
 The format is documented in ``docs/sweep.md``.  Every problem found in a spec file raises
-`rovlab.errors.InputError` naming the file and the key, before any simulation is run.
+`rovlab.errors.InputError` naming the file and the key, before any simulation is run: the keys
+and the kind of every value when it is read, then every case's values against what they set
+(`check_cases`: the design parameters against the ranges of `rovlab.presets`, each case's
+scenario as `Scenario` builds it, the perturbation factors, the memory of each case's run and
+the step it can be integrated with, the memory of the summary of all cases), so that a value
+which cannot be used is refused with its key, its value and, for a drawn one, its case, before
+a cluster starts.
 """
 
 from __future__ import annotations
@@ -23,7 +29,8 @@ import numpy as np
 
 from rovlab.errors import InputError, RovlabError
 
-__all__ = ["Case", "Distribution", "SweepSpec", "load_sweep_spec", "NAMESPACES", "VEHICLE_FACTORS"]
+__all__ = ["Case", "Distribution", "SweepSpec", "load_sweep_spec", "check_cases", "NAMESPACES",
+           "VEHICLE_FACTORS"]
 
 #: the parameter namespaces of [grid] and [monte_carlo] keys
 NAMESPACES = ("controller", "scenario", "vehicle")
@@ -36,6 +43,13 @@ DISTRIBUTIONS = {"uniform": 2, "normal": 2, "integers": 2, "choice": None}
 #: refuse specs that expand to more cases than this (a typo such as a 1000-value list in each of
 #: four keys would otherwise build 1e12 Case objects before anything is reported)
 MAX_CASES = 1_000_000
+#: what one case costs the client that runs a sweep (its Case, its record as read back, its row
+#: of the summary and its share of summary.json / summary.csv): 21 kB measured with tracemalloc
+#: on 2000 PID cases, rounded up
+CLIENT_BYTES_PER_CASE = 32 * 1024
+#: distinct (added_mass, damping, dt) combinations whose fastest mode is checked one by one; above
+#: this the extreme combination (smallest added mass, largest damping, longest step) stands for all
+MAX_STEP_CHECKS = 200
 #: version of the spec.json layout; a change of the case expansion must bump it so that an old
 #: sweep folder is not resumed with differently numbered cases
 SPEC_FORMAT = 1
@@ -202,6 +216,13 @@ class SweepSpec:
 
         return Scenario(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in self.scenario_fields.items()})
 
+    def case_scenario(self, params: dict, base=None):
+        """The `Scenario` of a case: the base scenario (or ``base``) with the case's
+        ``scenario.*`` values (``scenario.current_speed`` replaces the current's speed and keeps
+        its attack and sideslip).  Raises InputError naming a field whose value it refuses."""
+        fields = {k.partition(".")[2]: v for k, v in params.items() if k.startswith("scenario.")}
+        return _with_scenario_values(self.base_scenario() if base is None else base, fields)
+
     def cases(self) -> list[Case]:
         """The cases of the sweep, in a fixed order (the same spec always gives the same list).
 
@@ -259,6 +280,10 @@ class _Reader:
         self.path = path
         #: the controlled DOFs of the spec's vehicle, once read (per-channel values are checked against it)
         self.n_channels = None
+        #: the base Scenario, once read (scenario values are checked by building it with them)
+        self.base_scenario = None
+        #: the Vehicle, once read
+        self.vehicle = None
 
     def error(self, key: str, msg: str) -> InputError:
         return InputError(f"{self.path}: {key}: {msg}" if key else f"{self.path}: {msg}")
@@ -329,23 +354,50 @@ def _is_integer_parameter(name: str, controller: str) -> bool:
     return False
 
 
-def _check_value(name: str, value, controller: str, key: str, r: _Reader) -> None:
-    """Reject values of the wrong kind at load time; values of the right kind that a design or a
-    scenario refuses (a negative gain, a negative current speed) fail their case instead, so one
-    bad corner of a grid does not stop the rest of it."""
+def _check_value(name: str, value, controller: str, key: str, r: _Reader, case: str = "") -> None:
+    """Refuse a value its parameter cannot take: a design parameter outside its kind or range
+    (`rovlab.presets.check_parameters`, the range each family's design checks), a scenario
+    value the `Scenario` refuses (built from the spec's base scenario with the value set), a
+    perturbation factor that is not a finite number > 0 (`Vehicle.perturbed`).  ``case`` names
+    the case of a drawn value."""
     from rovlab.presets import check_parameters
 
     ns, _, pname = name.partition(".")
+    at = f"case {case}: " if case else ""
+    if isinstance(value, float) and not math.isfinite(value) and ns != "controller":
+        raise r.error(key, f"{at}value {_plain(value)!r} is not a finite number")
     if ns == "controller":
         try:
             check_parameters(controller, {pname: value}, r.n_channels)
         except InputError as exc:
-            raise r.error(key, f"value {value!r}: {exc}") from None
+            raise r.error(key, f"{at}value {value!r}: {exc}") from None
         except (TypeError, ValueError):
-            raise r.error(key, f"value {value!r} is not a number or a list of numbers") from None
-    elif ns == "vehicle" or pname == CURRENT_SPEED:
-        if not _is_real(value) or not math.isfinite(value):
-            raise r.error(key, f"value {value!r} is not a finite number")
+            raise r.error(key, f"{at}value {value!r} is not a number or a list of numbers") from None
+    elif ns == "vehicle":
+        if not _is_real(value) or not math.isfinite(value) or not value > 0:
+            raise r.error(key, f"{at}value {value!r} is not a finite number > 0: vehicle.{pname} is a factor on "
+                               f"the vehicle's {pname.replace('_', ' ')} (1: as in the file)")
+    elif r.base_scenario is not None:
+        try:
+            _with_scenario_values(r.base_scenario, {pname: value})
+        except InputError as exc:
+            raise r.error(key, f"{at}value {value!r}: {exc}") from None
+        except (TypeError, ValueError) as exc:
+            raise r.error(key, f"{at}value {value!r}: scenario.{pname}: {exc}") from None
+
+
+def _with_scenario_values(base, fields: dict):
+    """``base`` (a Scenario) with a case's ``scenario.*`` values: `Scenario` fields as given
+    (lists as tuples), ``current_speed`` replacing the current's speed (attack and sideslip
+    kept).  Raises InputError naming the field a value is refused by."""
+    fields = {k: (tuple(v) if isinstance(v, list) else v) for k, v in fields.items()}
+    speed = fields.pop(CURRENT_SPEED, None)
+    if speed is not None and (not _is_real(speed) or not math.isfinite(speed)):
+        raise InputError(f"scenario.{CURRENT_SPEED}: needs a finite number >= 0 (m/s), got {speed!r}")
+    sc = dataclasses.replace(base, **fields) if fields else base
+    if speed is not None:
+        sc = dataclasses.replace(sc, current=(speed, sc.current[1], sc.current[2]))
+    return sc
 
 
 def _read_grid(data, controller: str, r: _Reader) -> dict:
@@ -453,6 +505,7 @@ def _read_vehicle(entry, r: _Reader) -> tuple[str, str, str, str]:
     except OSError as exc:
         raise r.error("vehicle", f"cannot read {path}: {exc.strerror or exc}") from None
     r.n_channels = v.channels.n
+    r.vehicle = v
     return str(path), text, v.sha256, v.name
 
 
@@ -488,6 +541,7 @@ def _read_scenario(entry, overrides, controller_dt, r: _Reader) -> dict:
         raise r.error(key, str(exc)) from None
     except (TypeError, ValueError) as exc:
         raise r.error("scenario_overrides", str(exc)) from None
+    r.base_scenario = sc
     return _plain(sc.to_dict())
 
 
@@ -514,14 +568,19 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     """
     from rovlab.presets import CONTROLLERS, check_parameters
 
+    from rovlab._validate import load_toml, read_input_bytes
+
     p = Path(path).expanduser()
     r = _Reader(p)
     try:
-        raw = tomllib.loads(p.read_text(encoding="utf-8"))
+        # bounded: a huge or deeply nested file is refused before the parser recurses into it
+        raw = load_toml(read_input_bytes(p).decode("utf-8"))
     except FileNotFoundError:
         raise r.error("", "sweep spec file does not exist") from None
     except IsADirectoryError:
         raise r.error("", "is a directory, not a sweep spec file") from None
+    except InputError as exc:
+        raise r.error("", str(exc)) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise r.error("", f"cannot be read: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
@@ -546,8 +605,12 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     if not isinstance(oat, bool):
         raise r.error("sweep.one_at_a_time", f"must be true or false, got {oat!r}")
 
-    # the vehicle first: per-channel values are checked against its controlled DOFs
+    # the vehicle and the scenario first: per-channel values are checked against the vehicle's
+    # controlled DOFs, scenario values by building the base scenario with them
     vehicle_source, vehicle_text, sha, vehicle_name = _read_vehicle(raw.get("vehicle"), r)
+    scenario_entry = raw.get("scenario", "station-keeping-step")
+    scenario_fields = _read_scenario(scenario_entry, raw.get("scenario_overrides", {}),
+                                     raw.get("controller_dt"), r)
     has_grid, has_mc = "grid" in raw, "monte_carlo" in raw
     if has_grid == has_mc:
         raise r.error("grid" if has_grid else "", "give exactly one of [grid] and [monte_carlo]"
@@ -585,9 +648,6 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     if clash and mode != "one_at_a_time":
         raise r.error(f"controller_params.{clash[0]}", "is also swept; give it in one place (or sweep "
                       "one at a time, where [controller_params] holds the base values)")
-    scenario_entry = raw.get("scenario", "station-keeping-step")
-    scenario_fields = _read_scenario(scenario_entry, raw.get("scenario_overrides", {}),
-                                     raw.get("controller_dt"), r)
     # the parameters in one spelling (quoted or dotted keys alike), so that re-spelling a key
     # does not make a sweep folder refuse to resume
     entries = dict(raw)
@@ -595,7 +655,7 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         entries["grid"] = {k: list(v) for k, v in grid.items()}
     else:
         entries["monte_carlo"] = {"n": n, "seed": seed, **{k: d.to_dict() for k, d in dists.items()}}
-    return SweepSpec(
+    spec = SweepSpec(
         source=str(p), controller=controller, scenario=scenario_entry, scenario_fields=scenario_fields,
         vehicle=raw.get("vehicle"), vehicle_source=vehicle_source, vehicle_text=vehicle_text,
         vehicle_sha256=sha, mode=mode, grid=grid, distributions=dists, n=n, seed=seed,
@@ -603,3 +663,124 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         # TOML dates have no JSON form; their text is what identifies them
         entries=json.loads(json.dumps(_plain(entries), default=str)),
     )
+    _check_cases(spec, r)
+    return spec
+
+
+def check_cases(spec: SweepSpec, *, available: int | None = None) -> None:
+    """Check every case of ``spec`` before anything runs (`load_sweep_spec` does).
+
+    * each design parameter's values, drawn ones included, against the kind and range its
+      family's design accepts (`rovlab.presets.check_parameters`), and ``umin`` < ``umax``
+      where a case sets both;
+    * each case's scenario, built as the case builds it (`SweepSpec.case_scenario`);
+    * each perturbation factor (a finite number > 0);
+    * the memory of each distinct run (`rovlab.sim.simulate.check_size`: every step is recorded)
+      and of the client's summary of all cases (`CLIENT_BYTES_PER_CASE` each), against the
+      memory available here (or ``available`` bytes);
+    * the integration step of each distinct (added mass, damping, dt) against the fastest mode
+      of the perturbed vehicle (`rovlab.sim.simulate.check_step`).
+
+    Raises
+    ------
+    InputError
+        ``FILE: SECTION."KEY": case cNNNN: value V: why``, for the first case that fails.
+    """
+    _check_cases(spec, _Reader(Path(spec.source)), available=available)
+
+
+def _check_cases(spec: SweepSpec, r: _Reader, *, available: int | None = None) -> None:
+    from rovlab._validate import available_memory, check_memory
+    from rovlab.model.vehicle import Vehicle
+    from rovlab.presets import check_parameters
+    from rovlab.sim.simulate import check_size, check_step
+    from rovlab.vehicles.spec import parse_vehicle
+
+    section = "monte_carlo" if spec.mode == "monte_carlo" else "grid"
+    n_cases = spec.n_cases()
+    if available is None:
+        available = available_memory()
+    check_memory(n_cases * CLIENT_BYTES_PER_CASE,
+                 f"{r.path}: the summary of {n_cases:,} cases (about {CLIENT_BYTES_PER_CASE // 1024} KiB each "
+                 "in the client)", "run fewer cases (smaller lists or a smaller monte_carlo.n), or split the sweep "
+                 "into several specs", available=available)
+    if r.vehicle is None or r.base_scenario is None:  # check_cases called on a spec object
+        vs, vsha = parse_vehicle(spec.vehicle_text, spec.vehicle_source)
+        r.vehicle = Vehicle.from_spec(vs, vsha, spec.vehicle_source)
+        r.n_channels = r.vehicle.channels.n
+        r.base_scenario = spec.base_scenario()
+    base = r.base_scenario
+    cases = spec.cases()
+    fixed = {k: v for k, v in spec.controller_params.items()}
+    seen_values: dict = {name: set() for name in spec.parameters}
+    seen_scen, seen_limits = {}, set()
+    step_combos: dict = {}
+    for case in cases:
+        params = case.params
+        # each value once (drawn values are checked here, the listed ones were when read)
+        for name, v in params.items():
+            tag = json.dumps(v, sort_keys=True, default=str)
+            if tag in seen_values[name]:
+                continue
+            seen_values[name].add(tag)
+            # scenario values are checked with the case's whole scenario, below
+            if spec.mode == "monte_carlo" and not name.startswith("scenario."):
+                _check_value(name, v, spec.controller, _key(section, name), r, case.case_id)
+        ctrl = {**fixed, **{k.partition(".")[2]: v for k, v in params.items() if k.startswith("controller.")}}
+        if "umin" in ctrl and "umax" in ctrl:
+            tag = json.dumps([ctrl["umin"], ctrl["umax"]], default=str)
+            if tag not in seen_limits:
+                seen_limits.add(tag)
+                try:
+                    check_parameters(spec.controller, {"umin": ctrl["umin"], "umax": ctrl["umax"]}, r.n_channels)
+                except InputError as exc:
+                    keys = [k for k in ("controller.umin", "controller.umax") if k in params] or ["controller.umin"]
+                    raise r.error(_key(section, keys[0]), f"case {case.case_id}: {exc}") from None
+        # the case's scenario as it will be built, once per distinct combination of its values
+        scen = {k: v for k, v in params.items() if k.startswith("scenario.")}
+        tag = json.dumps(scen, sort_keys=True, default=str)
+        sc = seen_scen.get(tag)
+        if sc is None:
+            keys = ", ".join(f"{k} = {_plain(v)!r}" for k, v in scen.items())
+            where = _key(section, next(iter(scen))) if scen else "scenario"
+            try:
+                sc = spec.case_scenario(params, base)
+            except InputError as exc:
+                raise r.error(where, f"case {case.case_id} ({keys}): {exc}") from None
+            except (TypeError, ValueError) as exc:
+                raise r.error(where, f"case {case.case_id} ({keys}): {exc}") from None
+            seen_scen[tag] = sc
+        factors = (params.get("vehicle.added_mass", 1.0), params.get("vehicle.damping", 1.0))
+        step_combos.setdefault((factors, sc.dt), case.case_id)
+    # sizes and steps: on the vehicle the cases run on
+    vehicle = r.vehicle
+    sized = set()
+    for tag, sc in seen_scen.items():
+        shape = (sc.n_steps, sc.n_samples, sc.substeps, bool(sc.tether))
+        if shape in sized:
+            continue
+        sized.add(shape)
+        try:
+            check_size(vehicle, sc, available=available, suggest_record=False)
+        except InputError as exc:
+            scen = json.loads(tag)
+            where = _key(section, next(iter(scen))) if scen else "scenario"
+            first = next(c.case_id for c in cases if json.dumps({k: v for k, v in c.params.items()
+                                                                 if k.startswith("scenario.")},
+                                                                sort_keys=True, default=str) == tag)
+            raise r.error(where, f"case {first}: {exc}; each case keeps every step of its run") from None
+    combos = list(step_combos.items())
+    if len(combos) > MAX_STEP_CHECKS:
+        a = min(f[0] for (f, _), _ in combos)
+        d = max(f[1] for (f, _), _ in combos)
+        dt = max(h for (_, h), _ in combos)
+        combos = [(((a, d), dt), "(the extreme of all cases)")]
+    for ((a, d), dt), case_id in combos:
+        v = vehicle if (a, d) == (1.0, 1.0) else vehicle.perturbed(added_mass=a, damping=d)
+        try:
+            check_step(v, dt)
+        except InputError as exc:
+            what = f"vehicle.added_mass = {a!r}, vehicle.damping = {d!r}, scenario.dt = {dt!r}"
+            key = next((_key(section, k) for k in ("vehicle.added_mass", "vehicle.damping", "scenario.dt")
+                        if k in spec.parameters), "scenario")
+            raise r.error(key, f"case {case_id} ({what}): {exc}") from None
