@@ -261,10 +261,16 @@ def load_toml(text: str, *, max_depth: int = MAX_NESTING, max_bytes: int = MAX_I
     """
     import tomllib
 
+    return _bounded_load(tomllib.loads, text, "toml", max_depth, max_bytes)
+
+
+def _bounded_load(loads, text: str, kind: str, max_depth: int, max_bytes: int):
+    """``loads(text)`` once the text's size and nesting are within the bounds, its result's
+    depth checked too (what `load_toml` and `load_json` share)."""
     _check_text_size(text, max_bytes)
-    check_nesting(text, "toml", max_depth=max_depth)
+    check_nesting(text, kind, max_depth=max_depth)
     try:
-        data = tomllib.loads(text)
+        data = loads(text)
     except RecursionError:  # pragma: no cover - check_nesting bounds the depth below the stack's
         raise InputError(f"nested too deeply to parse; rovlab reads at most {max_depth} levels") from None
     check_depth(data, max_depth=max_depth)
@@ -283,14 +289,7 @@ def load_json(text: str, *, max_depth: int = MAX_NESTING, max_bytes: int = MAX_I
     """
     import json
 
-    _check_text_size(text, max_bytes)
-    check_nesting(text, "json", max_depth=max_depth)
-    try:
-        data = json.loads(text)
-    except RecursionError:  # pragma: no cover - as in load_toml
-        raise InputError(f"nested too deeply to parse; rovlab reads at most {max_depth} levels") from None
-    check_depth(data, max_depth=max_depth)
-    return data
+    return _bounded_load(json.loads, text, "json", max_depth, max_bytes)
 
 
 def _check_text_size(text: str, max_bytes: int) -> None:

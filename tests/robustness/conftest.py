@@ -46,13 +46,16 @@ def no_work(monkeypatch):
     only after the work started fails the test."""
 
     def _patch(cmd):
-        for target in cmd.work:
-            mod, _, attr = target.partition(":")
+        # every module imported before any is patched: a module imported while another's function
+        # is patched would bind the stand-in for good (``from ... import name``), and leak it into
+        # every later test
+        mods = [(importlib.import_module(t.partition(":")[0]), t.partition(":")[2], t) for t in cmd.work]
+        for mod, attr, target in mods:
 
             def boom(*a, _t=target, **k):
                 raise AssertionError(f"the work started ({_t}) before the options were checked")
 
-            monkeypatch.setattr(importlib.import_module(mod), attr, boom)
+            monkeypatch.setattr(mod, attr, boom)
 
     return _patch
 

@@ -28,7 +28,7 @@ import time
 from pathlib import Path
 
 from rovlab.errors import InputError, RovlabError
-from rovlab.studies.sweep.engine import SweepSummary, run_sweep
+from rovlab.studies.sweep.engine import SweepSummary, _differences, run_sweep
 from rovlab.studies.sweep.spec import load_sweep_spec
 
 __all__ = ["sweep_cli", "SweepFolder"]
@@ -68,15 +68,6 @@ def _identities(folder: Path, rels=None) -> dict:
         if os.path.isfile(folder / rel) and not os.path.islink(folder / rel):
             out[rel] = _ident(st)
     return out
-
-
-def _differences(a, b, prefix="") -> list[str]:
-    if isinstance(a, dict) and isinstance(b, dict):
-        out = []
-        for k in sorted(set(a) | set(b), key=str):
-            out += _differences(a.get(k), b.get(k), f"{prefix}.{k}" if prefix else str(k))
-        return out
-    return [] if a == b else [prefix or "(whole spec)"]
 
 
 class SweepFolder:
