@@ -59,7 +59,9 @@ def test_the_suggested_record_interval_fits(rov):
     avail = size.peak_bytes  # the run would need twice what one computation may plan for
     with pytest.raises(InputError) as info:
         check_size(rov, sc, available=avail)
-    k = int(re.search(r"--record-every (\d+)", str(info.value)).group(1))
+    k = int(re.search(r"record_every = (\d+) steps", str(info.value)).group(1))
+    # the command line's spelling: the same interval in seconds
+    assert f"--record-every {k * sc.dt:g} s" in str(info.value)
     assert k >= 2
     assert check_size(rov, sc, k, available=avail).rows == 1e6 // k + 1 + (1e6 % k != 0)
 
@@ -179,3 +181,18 @@ def test_a_sweep_too_large_for_the_client_or_its_cases_is_refused(tmp_path):
     msg = str(info.value)
     assert msg.startswith(f'{p}: grid."scenario.duration": case c0001: simulating 1e+07 s at dt = 0.01 s'), msg
     assert "each case keeps every step of its run" in msg and "--record-every" not in msg
+
+
+@pytest.mark.parametrize("seconds, steps", [(None, 1), (0.01, 1), (1.0, 100), (0.5, 50)])
+def test_record_every_is_given_in_seconds_on_the_command_line(seconds, steps):
+    from rovlab.cli.simulate import _record_steps
+
+    assert _record_steps(seconds, 0.01) == steps
+
+
+@pytest.mark.parametrize("seconds", [0.015, 0.004])
+def test_a_record_interval_that_is_not_a_multiple_of_the_step_is_named(seconds):
+    from rovlab.cli.simulate import _record_steps
+
+    with pytest.raises(InputError, match=r"--record-every .*whole multiple of the step --dt 0\.01"):
+        _record_steps(seconds, 0.01)

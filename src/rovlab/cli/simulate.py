@@ -11,7 +11,7 @@ import typer
 
 from rovlab.errors import InputError, RovlabError, SimulationDiverged
 from rovlab.cli._common import (OVERWRITE_HELP, VEHICLE_HELP, _choice, _current, _floats, _formats, _load, _number,
-                                _parse_assignment, _progress, _seed, _whole, app, err_console, output_folder)
+                                _parse_assignment, _progress, _seed, app, err_console, output_folder)
 from rovlab.presets import CONTROLLERS as _CLOSED_LOOP
 from rovlab.presets import PRESETS
 
@@ -44,9 +44,10 @@ def simulate(
     noise: Optional[float] = typer.Option(None, help="Measurement noise standard deviation on every signal (default the scenario's: none)."),
     seed: Optional[int] = typer.Option(None, help="Noise seed (default the scenario's: 0)."),
     formats: str = typer.Option("nc,csv,mat", help="Result formats: any of nc, csv, mat."),
-    record_every: int = typer.Option(1, "--record-every", help="Record every N-th integration step (of --dt) and the "
-                                     "last one; 1 records all. The run still integrates every step; a long run "
-                                     "needs it (1e5 s at 0.01 s: --record-every 1000 records every 10 s)."),
+    record_every: Optional[float] = typer.Option(None, "--record-every", help="Record one sample every S seconds (a whole "
+                                                 "multiple of --dt) and the last one; default every step. The run "
+                                                 "still integrates every step; a long run needs it (1e5 s: "
+                                                 "--record-every 1 keeps 1e5 samples)."),
     out: Path = typer.Option(..., help="Output folder (written only when complete)."),
     overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ):
@@ -61,7 +62,7 @@ def simulate(
     _number(drift_time, "--drift-time", unit="s", minimum=0)
     _number(noise, "--noise", minimum=0)
     _seed(seed)
-    _whole(record_every, "--record-every", 1, 2**62)
+    _number(record_every, "--record-every", unit="s", above=0)
     fmts = _formats(formats)
     eta_ref = None if setpoint is None else tuple(_floats(setpoint, 6, "--setpoint"))
     cur = None if current is None else _current(current)
@@ -88,9 +89,21 @@ def simulate(
         noise_std=None if noise is None else (noise,) * 12, seed=seed,
         name="open-loop" if controller == "open-loop" else None)
     _seed(sc.seed, "--seed (the scenario's seed)")
+    record_every = _record_steps(record_every, sc.dt)
     with output_folder(out, "simulate", overwrite):  # --out checked before the run, not after it
         _simulate(vehicle, controller, params, thrust, voltage, thruster_model, sc, fmts, out, overwrite,
                   record_every)
+
+
+def _record_steps(seconds, dt) -> int:
+    """``--record-every S`` as a whole number of integration steps of ``dt`` (1 without it)."""
+    if seconds is None:
+        return 1
+    k = round(seconds / dt)
+    if k < 1 or abs(k * dt - seconds) > 1e-9 * max(seconds, dt):
+        raise InputError(f"--record-every {seconds:g}: must be a whole multiple of the step --dt {dt:g} s "
+                         f"(e.g. {max(k, 1) * dt:g})")
+    return int(k)
 
 
 def _simulate(vehicle, controller, params, thrust, voltage, thruster_model, sc, fmts, out, overwrite,

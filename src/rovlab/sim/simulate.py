@@ -280,7 +280,9 @@ def check_size(vehicle: Vehicle, scenario: Scenario, record_every: int = 1, *,
         rows = int((MEMORY_SHARE * avail - buffers) // per_row) - 1
         if rows >= 2:
             k = max(size.record_every + 1, -(-size.steps // rows))
-            fix = f"record fewer samples (record_every = {k} or more, --record-every {k}), or " + fix
+            # the command line's --record-every is in seconds, a whole multiple of the step
+            fix = (f"record fewer samples (record_every = {k} steps or more, --record-every {k * scenario.dt:g} "
+                   "s), or " + fix)
     check_memory(
         size.peak_bytes,
         f"simulating {scenario.duration:g} s at dt = {scenario.dt:g} s ({size.steps:,} steps; {size.rows:,} "
