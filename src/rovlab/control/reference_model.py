@@ -27,11 +27,73 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from rovlab._validate import check_dt, per_channel
 from rovlab.errors import InputError
-from rovlab.kinematics import rzyx, tzyx
+from rovlab.kinematics import fill_rzyx, rzyx, tzyx
 from rovlab.signals import Channels
+
+
+#: sizes of the compiled reference model's parameters ([on, bandwidth, speed limit, accel limit]
+#: per DOF, dt) and memory ([x, v] per DOF, started)
+N_PARAMS = 25
+N_MEMORY = 13
+
+
+@njit(cache=True, inline="always")
+def reference_kernel_step(y, ref, mem, cpar, out):
+    """`ReferenceFiltered.step`'s reference for a compiled law: ``out`` (12,) is ``ref`` with the
+    channels' pose replaced by the model's path and their velocity reference by its body velocity.
+
+    cpar = [on (6: 1 for a channel) | bandwidth (6) | speed limit (6) | accel limit (6) | dt],
+    mem = [x (6) | v (6) | started].  The same arithmetic as `ReferenceModel.update`; the body
+    velocity of the path takes T_Theta^-1 in closed form where the Python path solves with LAPACK
+    (the two agree to round-off).
+    """
+    dt = cpar[24]
+    if mem[12] == 0.0:
+        for i in range(6):
+            if cpar[i] > 0.5:
+                mem[i] = y[6 + i]
+                mem[6 + i] = 0.0
+        mem[12] = 1.0
+    for i in range(12):
+        out[i] = ref[i]
+    for i in range(6):
+        if cpar[i] > 0.5:
+            w = cpar[6 + i]
+            err = ref[6 + i] - mem[i]
+            if i == 5:
+                err = (err + np.pi) % (2 * np.pi) - np.pi
+            a = min(max(w * w * err - 2.0 * w * mem[6 + i], -cpar[18 + i]), cpar[18 + i])
+            v = min(max(mem[6 + i] + a * dt, -cpar[12 + i]), cpar[12 + i])
+            mem[6 + i] = v
+            mem[i] = mem[i] + v * dt
+            out[6 + i] = mem[i]
+    _add_path_velocity(y, mem, cpar, out)
+
+
+@njit(cache=True, inline="always")
+def _add_path_velocity(y, mem, cpar, out):
+    """out[channels] += J(eta)^-1 eta_d_dot: R^T on the linear part, T_Theta^-1 on the angles."""
+    cph, sph = np.cos(y[9]), np.sin(y[9])
+    cth, sth = np.cos(y[10]), np.sin(y[10])
+    cps, sps = np.cos(y[11]), np.sin(y[11])
+    e = np.empty(6)
+    for i in range(6):
+        e[i] = mem[6 + i] if cpar[i] > 0.5 else 0.0
+    R = np.empty((3, 3))
+    fill_rzyx(cph, sph, cth, sth, cps, sps, R)
+    nud = np.empty(6)
+    for i in range(3):
+        nud[i] = R[0, i] * e[0] + R[1, i] * e[1] + R[2, i] * e[2]
+    nud[3] = e[3] - sth * e[5]
+    nud[4] = cph * e[4] + cth * sph * e[5]
+    nud[5] = -sph * e[4] + cth * cph * e[5]
+    for i in range(6):
+        if cpar[i] > 0.5:
+            out[i] = out[i] + nud[i]
 
 
 @dataclass
@@ -89,6 +151,17 @@ class ReferenceModel:
         self._x = self._x + self._v * self.dt
         return self._x.copy(), self._v.copy()
 
+    def kernel_parameters(self) -> np.ndarray:
+        """The model as `reference_kernel_step`'s parameters (`N_PARAMS`)."""
+        par = np.zeros(N_PARAMS)
+        par[24] = self.dt
+        for k, i in enumerate(self._idx):
+            par[i] = 1.0
+            par[6 + i] = self.bandwidth[k]
+            par[12 + i] = self.speed_limit[k]
+            par[18 + i] = self.accel_limit[k]
+        return par
+
     def to_dict(self) -> dict:
         return {"bandwidth": self.bandwidth.tolist(), "speed_limit": self.speed_limit.tolist(),
                 "accel_limit": self.accel_limit.tolist()}
@@ -102,6 +175,9 @@ class ReferenceFiltered:
         self.model = model
         self.output_kind = inner.output_kind
         self.name = getattr(inner, "name", "controller")
+        if hasattr(inner, "kernel"):
+            # compiled when the inner law is (the simulator asks hasattr(controller, "kernel"))
+            self.kernel = self._kernel
 
     def reset(self) -> None:
         self.inner.reset()
@@ -122,3 +198,15 @@ class ReferenceFiltered:
         nud = np.concatenate([R.T @ etadot[0:3], np.linalg.solve(T, etadot[3:6])])
         ref[idx] = ref[idx] + nud[idx]
         return self.inner.step(t, y, ref)
+
+    def _kernel(self):
+        """(code, memory, parameters) for the compiled loop when the inner law has one: the inner
+        law's code plus `rovlab.control.kernels.REFERENCE`, the model's memory and parameters
+        first (`reference_kernel_step`)."""
+        from rovlab.control.kernels import REFERENCE
+
+        code, mem, par = self.inner.kernel()
+        if int(code) >= REFERENCE:
+            raise NotImplementedError("a reference model in front of a reference-filtered law")
+        return (int(code) + REFERENCE, np.concatenate([np.zeros(N_MEMORY), np.asarray(mem, float)]),
+                np.concatenate([self.model.kernel_parameters(), np.asarray(par, float)]))

@@ -163,21 +163,24 @@ _KERNEL_MEMORY = {0: 1, 1: 6}
 
 
 def _check_kernel(controller, code, mem, cpar, vehicle, nuc) -> None:
-    from rovlab.control.kernels import KERNEL_CODES
+    from rovlab.control.kernels import KERNEL_CODES, REF_MEMORY, REF_PARAMS, REFERENCE
 
     name = getattr(controller, "name", type(controller).__name__)
-    if code not in _KERNEL_PARAMS:
-        raise InputError(f"controller {name!r}: kernel code {code!r} is not one of {sorted(KERNEL_CODES.values())}")
-    need = _KERNEL_PARAMS[code](vehicle)
+    law = code - REFERENCE if code >= REFERENCE else code
+    if law not in _KERNEL_PARAMS:
+        raise InputError(f"controller {name!r}: kernel code {code!r} is not one of {sorted(KERNEL_CODES.values())} "
+                         f"(+ {REFERENCE} with a reference model)")
+    extra_par, extra_mem = (REF_PARAMS, REF_MEMORY) if code >= REFERENCE else (0, 0)
+    need = _KERNEL_PARAMS[law](vehicle) + extra_par
     if cpar.ndim != 1 or cpar.size != need or np.isnan(cpar).any():
         raise InputError(f"controller {name!r}: its compiled law needs {need} finite parameters for "
                          f"{vehicle.name} ({vehicle.n_thrusters} thrusters), got an array of shape {cpar.shape}"
                          + (" with NaN" if cpar.size == need else ""))
-    need_mem = _KERNEL_MEMORY[code]
+    need_mem = _KERNEL_MEMORY[law] + extra_mem
     if mem.ndim != 1 or mem.size < need_mem:
         raise InputError(f"controller {name!r}: its compiled law needs a memory of at least {need_mem} "
                          f"values, got an array of shape {mem.shape}")
-    if code == 0 and nuc != vehicle.n_thrusters:
+    if law == 0 and nuc != vehicle.n_thrusters:
         raise InputError(f"controller {name!r}: thrust output for {vehicle.n_thrusters} thrusters expected")
 
 

@@ -1,0 +1,560 @@
+"""Batched closed-loop simulation: B vehicles and their controllers stepped together, compiled.
+
+`simulate_batch` runs what `rovlab.sim.simulate` runs for one vehicle (fixed-step RK4, the
+command saturated at the thruster limits, the controller sampled every ``controller_dt`` with its
+command held) for B vehicles at once, each with its own parameters (mass, added mass, damping,
+thrusters, tether fit), its own controller parameters (gains derived from each vehicle) and its
+own scenario (set point, current, boat drift, external wrench, noise seed, initial state).  What
+the batch shares is the time grid (``dt``, ``controller_dt``, ``duration``), the thruster model and
+number of thrusters (they set the state), and the controller law.
+
+How.  The vehicles are packed structure-of-arrays into chunks of ``lanes`` vehicles
+(`rovlab.model.batch_kernel`); every formula of the model is a loop over a chunk's lanes, which
+the compiler turns into SIMD instructions, and the chunks run in parallel on the machine's cores
+(numba ``prange``).  Each lane computes exactly what the single simulation computes for its
+vehicle: a vehicle's trajectory in a batch equals its own `simulate` run (tested to 1e-12; the
+arithmetic is the same, in the same order).
+
+The controller must be compiled (``kernel()``: `rovlab.control.kernels`; today the open loop
+and the PD(+I) station keeping, behind a reference model or not).  A controller without one
+(the MPC solving its QP in Python, the channel laws) is refused with the controllers that can be
+batched; run those with `simulate` (the sweep engine does, one case per task).
+
+A vehicle that diverges (NaN, or a physical bound of `rovlab.sim.simulate.BOUNDS`) does not stop
+the batch: its ``status`` names the time and the signal, and its record is NaN from there on.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+from numba import njit, prange
+
+import rovlab
+from rovlab.control.kernels import controller_batch_step
+from rovlab.errors import InputError
+from rovlab.model.batch_kernel import RHS_ROWS, batch_params, batch_rk4, chunk
+from rovlab.model.kernel import D_SIZE, tether_wrench_log
+from rovlab.sim.scenario import Scenario
+from rovlab.sim.simulate import (BOUNDS, _check_kernel, _record_every, _thrust_log, check_step, recorded_steps)
+from rovlab.signals import ETA_NAMES, ETA_UNITS, NU_NAMES, NU_UNITS, TAU_NAMES, TAU_UNITS
+
+__all__ = ["simulate_batch", "BatchResult", "batch_size", "clip_allocator", "LANES"]
+
+#: vehicles per chunk: enough for the SIMD units (64 lanes of float64 are 8 AVX-512 registers
+#: per row), few enough that a chunk's scratch stays in the L2 cache
+LANES = 64
+#: rows of the per-lane scenario table: nu_ref (6), eta_ref (6), the pose before t_step (6), t_step,
+#: current in NED (3), boat drift (2), drift time, external wrench (6)
+_SC_ROWS = 31
+#: integration steps of one block of the loop (all vehicles), as `rovlab.sim.simulate.CHUNK_STEPS`
+BLOCK_STEPS = 2**12
+
+
+@njit(cache=True, inline="always")
+def _scenario_rows(SC, ts, REF, D):
+    """References and disturbances of every lane at time ``ts`` (`Scenario.references`,
+    `Scenario.disturbances`, the same arithmetic)."""
+    L = SC.shape[1]
+    for b in range(L):
+        on = ts >= SC[18, b]
+        for i in range(6):
+            REF[i, b] = SC[i, b]
+            REF[6 + i, b] = SC[6 + i, b] if on else SC[12 + i, b]
+        for i in range(3):
+            D[i, b] = SC[19 + i, b]
+        tau = SC[24, b]
+        ramp = 1.0 if tau <= 0.0 else min(max(ts / tau, 0.0), 1.0)
+        D[3, b] = ramp * SC[22, b]
+        D[4, b] = ramp * SC[23, b]
+        for i in range(6):
+            D[5 + i, b] = SC[25 + i, b]
+
+
+@njit(cache=True, parallel=True)
+def _run_block(X, P, SC, code, MEM, CPAR, TPINV, tau_out, NOISE, s0, m, nsub, h, cdt, bounds,
+               rec_steps, j0, rec_samples, q0, XR, CMDR, UCR, REFR, DISR, NSAT, FIRST_SAT, STATUS):
+    """Samples s0 .. s0 + m - 1 of every chunk (in parallel over chunks).
+
+    X (C, nx, L) is the state at the block's start, updated in place; the record arrays take the
+    recorded steps ``rec_steps[j0:]`` and samples ``rec_samples[q0:]`` that fall in the block."""
+    C, nx, L = X.shape
+    n = P.T.shape[2]
+    nuc = TPINV.shape[2] if tau_out else n
+    has_noise = NOISE.shape[1] > 1
+    nrec, nrs = rec_steps.shape[0], rec_samples.shape[0]
+    for c in prange(C):
+        p = chunk(P, c)
+        x = X[c]
+        K = np.empty((4, nx, L))
+        xt = np.empty((nx, L))
+        xn = np.empty((nx, L))
+        w = np.empty((RHS_ROWS + 3 * n, L))
+        Y = np.empty((12, L))
+        REF = np.empty((12, L))
+        D = np.empty((D_SIZE, L))
+        UC = np.empty((nuc, L))
+        CMD = np.empty((n, L))
+        col = np.empty(24 + MEM.shape[1] + CPAR.shape[1] + nuc)
+        mem, cpar, sc = MEM[c], CPAR[c], SC[c]
+        j, q = j0, q0
+        for s in range(m):
+            sg = s0 + s
+            _scenario_rows(sc, sg * cdt, REF, D)
+            for i in range(12):
+                for b in range(L):
+                    Y[i, b] = x[i, b] + (NOISE[c, s, i, b] if has_noise else 0.0)
+            controller_batch_step(code, (s0 + s) * nsub * h, Y, REF, mem, cpar, UC, col)
+            if tau_out:
+                for i in range(n):
+                    for b in range(L):
+                        acc = 0.0
+                        for k in range(6):
+                            acc += TPINV[c, i, k, b] * UC[k, b]
+                        CMD[i, b] = acc
+            else:
+                for i in range(n):
+                    for b in range(L):
+                        CMD[i, b] = UC[i, b]
+            for b in range(L):
+                sat = False
+                for i in range(n):
+                    if CMD[i, b] > p.f_max[i, b] or CMD[i, b] < p.f_min[i, b]:
+                        sat = True
+                if sat:
+                    NSAT[c, b] += 1
+                    if FIRST_SAT[c, b] < 0:
+                        FIRST_SAT[c, b] = sg
+            if q < nrs and rec_samples[q] == sg:
+                for b in range(L):
+                    for i in range(n):
+                        CMDR[c, q, i, b] = CMD[i, b]
+                    for i in range(nuc):
+                        UCR[c, q, i, b] = UC[i, b]
+                    for i in range(12):
+                        REFR[c, q, i, b] = REF[i, b]
+                    for i in range(D_SIZE):
+                        DISR[c, q, i, b] = D[i, b]
+                q += 1
+            for sub in range(nsub):
+                batch_rk4(x, CMD, D, p, h, K, xt, w, xn)
+                k = sg * nsub + sub + 1
+                for b in range(L):
+                    if STATUS[c, b] == 0:
+                        for i in range(nx):
+                            v = xn[i, b]
+                            if not np.isfinite(v) or (i < 12 and abs(v) > bounds[i]):
+                                STATUS[c, b] = k * 1000 + i + 1
+                                break
+                for i in range(nx):
+                    for b in range(L):
+                        x[i, b] = xn[i, b]
+                if j < nrec and rec_steps[j] == k:
+                    for i in range(nx):
+                        for b in range(L):
+                            XR[c, j, i, b] = x[i, b]
+                    j += 1
+
+
+@dataclass(frozen=True)
+class BatchSize:
+    """What a batch holds in memory (`batch_size`)."""
+
+    vehicles: int
+    rows: int
+    signals: int
+    result_bytes: int
+
+
+def batch_size(n_vehicles: int, n_states: int, n_thrusters: int, scenario: Scenario,
+               record_every: int = 1) -> BatchSize:
+    """The memory of a batch's record: vehicles x recorded steps x signals x 8 bytes, twice (the
+    chunked record and the labelled Dataset built from it)."""
+    k = _record_every(record_every)
+    steps = scenario.n_steps
+    rows = steps // k + 1 + (steps % k != 0)
+    signals = 1 + n_states + 2 * n_thrusters + 6 + 12 + 6 + 6 + D_SIZE
+    return BatchSize(n_vehicles, rows, signals, 2 * 8 * n_vehicles * rows * signals)
+
+
+def _as_list(x, B, what):
+    if isinstance(x, (list, tuple)):
+        if len(x) != B:
+            raise InputError(f"simulate_batch: {len(x)} {what} for {B} vehicles (give one, or one per vehicle)")
+        return list(x)
+    return [x] * B
+
+
+def _lanes_for(B: int, lanes: int | None) -> int:
+    from numba import get_num_threads
+
+    if lanes is not None:
+        if isinstance(lanes, bool) or not isinstance(lanes, (int, np.integer)) or lanes < 1:
+            raise InputError(f"simulate_batch: lanes = {lanes!r}: needs a whole number >= 1")
+        return int(lanes)
+    # at least one chunk per thread, lanes a multiple of 8 (one AVX-512 register of float64)
+    per_thread = -(-B // max(1, get_num_threads()))
+    return int(min(LANES, max(8, -(-per_thread // 8) * 8)))
+
+
+def _check_batch(vehicles, controllers, scenarios):
+    sc0 = scenarios[0]
+    for k, sc in enumerate(scenarios):
+        if not isinstance(sc, Scenario):
+            raise InputError(f"simulate_batch: scenario {k} is a {type(sc).__name__}, not a Scenario")
+        for f in ("dt", "controller_dt", "duration"):
+            if getattr(sc, f) != getattr(sc0, f):
+                raise InputError(f"simulate_batch: scenario {k} has {f} = {getattr(sc, f)!r}, scenario 0 "
+                                 f"{getattr(sc0, f)!r}: a batch shares its time grid (dt, controller_dt, duration)")
+        if sc.tether and sc.tether_model == "solver":
+            raise InputError(f"simulate_batch: scenario {k} uses tether_model='solver' (the catenary solver runs "
+                             "in Python); a batch takes the compiled fit: tether_model='fit'")
+        if sc.tether and vehicles[k].params.tether_on == 0:
+            raise InputError(f"simulate_batch: scenario {k} has the tether on but vehicle {k} "
+                             f"({vehicles[k].name}) has no tether fit: use rovlab.sim.tether.with_tether(vehicle)")
+    kinds = set()
+    codes = set()
+    for k, c in enumerate(controllers):
+        if not hasattr(c, "kernel"):
+            raise InputError(
+                f"simulate_batch: controller {k} ({getattr(c, 'name', type(c).__name__)!r}) has no compiled law "
+                "(kernel()); a batch runs the compiled laws of rovlab.control.kernels (the 'pd' preset, with or "
+                "without its reference model, and open-loop thrust); run this one with rovlab.sim.simulate")
+        kinds.add(c.output_kind)
+        codes.add(int(c.kernel()[0]))
+    if len(kinds) > 1 or len(codes) > 1:
+        raise InputError(f"simulate_batch: the controllers run different laws ({sorted(codes)}, outputs "
+                         f"{sorted(kinds)}); a batch runs one law with per-vehicle parameters")
+
+
+def clip_allocator(vehicle):
+    """The vehicle's allocation as pseudo-inverse and saturation (method ``"clip"``, the file's
+    weights): what a batch runs for a vehicle whose file asks for the bounded least-squares QP,
+    when ``simulate_batch(..., allocation="clip")`` says so; pass it to `simulate` as
+    ``allocator=`` for the same run alone."""
+    from rovlab.model.allocation import ThrustAllocator
+
+    a = vehicle.allocator
+    return ThrustAllocator(vehicle.allocation.T, vehicle.allocation.f_min, vehicle.allocation.f_max,
+                           weights=a.weights, method="clip")
+
+
+def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, lanes: int | None = None,
+                   allocation: str | None = None,
+                   progress: Callable[[float], None] | None = None) -> "BatchResult":
+    """Simulate B vehicles with their controllers in their scenarios, together (module docstring).
+
+    Parameters
+    ----------
+    vehicles : Vehicle or sequence of B vehicles
+    controllers : controller or sequence of B (each with ``kernel()``; the same law)
+    scenarios : Scenario or sequence of B (the same dt, controller_dt and duration)
+    record_every : int, default 1
+        Record every k-th integration step and the last (`rovlab.sim.simulate.simulate`).
+    allocation : None or "clip"
+        How a controller's generalised forces become thrust demands.  None: each vehicle's own
+        allocator, which must be the pseudo-inverse and saturation (``[allocation] method =
+        "clip"``); a vehicle whose file asks for the bounded least-squares QP is refused, since
+        the QP runs in Python.  "clip": every vehicle's pseudo-inverse and saturation
+        (`clip_allocator`), whatever its file says.
+    lanes : int, optional
+        Vehicles per chunk (default: `LANES`, fewer for a small batch so that every core has work).
+    progress : called with the completed fraction (0..1) after each block of steps
+
+    Returns
+    -------
+    BatchResult
+
+    Raises
+    ------
+    InputError
+        Mismatched sizes, a time grid, thruster model or law that differs across the batch, a
+        controller without a compiled law, a record that does not fit in memory, or a step RK4
+        cannot take on one of the vehicles (`rovlab.sim.simulate.check_step`, naming it).
+    """
+    from rovlab._validate import check_memory
+
+    if isinstance(vehicles, (list, tuple)):
+        B = len(vehicles)
+    elif isinstance(controllers, (list, tuple)):
+        B = len(controllers)
+    elif isinstance(scenarios, (list, tuple)):
+        B = len(scenarios)
+    else:
+        B = 1
+    if B < 1:
+        raise InputError("simulate_batch: no vehicles")
+    vehicles = _as_list(vehicles, B, "vehicles")
+    controllers = _as_list(controllers, B, "controllers")
+    scenarios = _as_list(scenarios, B, "scenarios")
+    k_rec = _record_every(record_every)
+    if allocation not in (None, "clip"):
+        raise InputError(f"simulate_batch: allocation = {allocation!r}; give None (each vehicle's own) or 'clip'")
+    _check_batch(vehicles, controllers, scenarios)
+    sc0 = scenarios[0]
+    v0 = vehicles[0]
+    nx, n = v0.n_states, v0.n_thrusters
+    size = batch_size(B, nx, n, sc0, k_rec)
+    check_memory(size.result_bytes, f"a batch of {B:,} vehicles x {size.rows:,} recorded steps x {size.signals} "
+                 f"signals x 8 bytes", "record fewer steps (record_every) or split the batch", )
+    checked = {}
+    for k, v in enumerate(vehicles):
+        if id(v) not in checked:
+            try:
+                checked[id(v)] = check_step(v, sc0.dt)
+            except InputError as exc:
+                raise InputError(f"simulate_batch: vehicle {k}: {exc}") from None
+
+    tau_out = controllers[0].output_kind == "tau_c"
+    if controllers[0].output_kind not in ("tau_c", "thrust"):
+        raise InputError(f"simulate_batch: output_kind {controllers[0].output_kind!r}; must be 'tau_c' or 'thrust'")
+    nuc = 6 if tau_out else n
+    params, tpinv, mems, cpars = [], [], [], []
+    code = None
+    for k, (v, c, sc) in enumerate(zip(vehicles, controllers, scenarios)):
+        params.append(v.params if sc.tether else v.params._replace(tether_on=0))
+        if tau_out:
+            alloc = clip_allocator(v) if allocation == "clip" else v.allocator
+            if alloc.method == "qp":
+                raise InputError(f"simulate_batch: vehicle {k} ({v.name}) allocates by bounded least squares "
+                                 "(its file's [allocation] method 'qp', solved by daqp in Python); a batch runs "
+                                 "the pseudo-inverse and saturation: pass allocation='clip' (rovlab.sim.batch."
+                                 "clip_allocator is the same allocation for a single run)")
+            tpinv.append(np.asarray(alloc.pseudo_inverse, float))
+        c.reset()
+        cd, mem, cpar = c.kernel()
+        mem, cpar = np.array(mem, float), np.ascontiguousarray(cpar, dtype=float)
+        _check_kernel(c, int(cd), mem, cpar, v, nuc)
+        code = int(cd)
+        mems.append(mem)
+        cpars.append(cpar)
+    if len({m.size for m in mems}) > 1 or len({p.size for p in cpars}) > 1:
+        raise InputError("simulate_batch: the controllers' compiled laws differ in size")
+
+    L = _lanes_for(B, lanes)
+    P = batch_params(params, L)
+    C = P.M.shape[0]
+    idx = np.minimum(np.arange(C * L), B - 1)
+
+    def lanes_of(rows):
+        a = np.stack([rows[i] for i in idx])                            # (C L, ...)
+        return np.ascontiguousarray(np.moveaxis(a.reshape((C, L) + a.shape[1:]), 1, -1))
+
+    MEM, CPAR = lanes_of(mems), lanes_of(cpars)
+    TPINV = lanes_of(tpinv) if tau_out else np.zeros((C, 1, 1, L))
+    X0s = [sc.initial_state(nx) for sc in scenarios]
+    X = lanes_of(X0s)
+    SC = lanes_of([_scenario_table(sc, x0) for sc, x0 in zip(scenarios, X0s)])
+
+    ns, nsub, h, cdt = sc0.n_samples, sc0.substeps, sc0.dt, sc0.controller_dt
+    rec = recorded_steps(sc0.n_steps, k_rec)
+    rec_samples = np.unique(np.minimum(rec // nsub, ns - 1))
+    nrec, nrs = rec.size, rec_samples.size
+    XR = np.full((C, nrec, nx, L), np.nan)
+    XR[:, 0] = X
+    CMDR = np.empty((C, nrs, n, L))
+    UCR = np.empty((C, nrs, nuc, L))
+    REFR = np.empty((C, nrs, 12, L))
+    DISR = np.empty((C, nrs, D_SIZE, L))
+    NSAT = np.zeros((C, L), np.int64)
+    FIRST = np.full((C, L), -1, np.int64)
+    STATUS = np.zeros((C, L), np.int64)
+
+    noisy = [k for k, sc in enumerate(scenarios) if np.any(np.asarray(sc.noise_std) > 0)]
+    mb = max(1, min(ns, BLOCK_STEPS // nsub))
+    gens = {k: scenarios[k].noise_blocks(mb) for k in noisy}
+    j0, q0 = 1, 0
+    for a in range(0, ns, mb):
+        m = min(mb, ns - a)
+        if noisy:
+            NOISE = np.zeros((C, m, 12, L))
+            for k in noisy:
+                c_, b_ = divmod(k, L)
+                NOISE[c_, :, :, b_] = next(gens[k])
+            # the padded lanes repeat the last vehicle, noise included
+            for lane in range(B, C * L):
+                c_, b_ = divmod(lane, L)
+                NOISE[c_, :, :, b_] = NOISE[(B - 1) // L, :, :, (B - 1) % L]
+        else:
+            NOISE = np.zeros((C, 1, 12, L))
+        _run_block(X, P, SC, code, MEM, CPAR, TPINV, tau_out, NOISE, a, m, nsub, h, cdt, BOUNDS, rec, j0,
+                   rec_samples, q0, XR, CMDR, UCR, REFR, DISR, NSAT, FIRST, STATUS)
+        k_hi = (a + m) * nsub
+        j0 = int(np.searchsorted(rec, k_hi, side="right"))
+        q0 = int(np.searchsorted(rec_samples, a + m - 1, side="right"))
+        if progress:
+            progress((a + m) / ns)
+    return _assemble(vehicles, controllers, scenarios, rec, rec_samples, XR, CMDR, UCR, REFR, DISR, NSAT, FIRST,
+                     STATUS, B, L, tau_out, k_rec)
+
+
+def _scenario_table(sc: Scenario, x0: np.ndarray) -> np.ndarray:
+    """A scenario as the per-lane rows `_scenario_rows` reads."""
+    from rovlab.model.current import current_velocity_ned
+
+    row = np.zeros(_SC_ROWS)
+    row[0:6] = np.asarray(sc.nu_ref, float)
+    row[6:12] = np.asarray(sc.eta_ref, float)
+    row[12:18] = np.asarray(sc.eta_ref0 if sc.eta_ref0 is not None else x0[6:12], float)
+    row[18] = sc.t_step
+    row[19:22] = current_velocity_ned(*sc.current)
+    row[22:24] = np.asarray(sc.boat_drift, float)
+    row[24] = sc.drift_time
+    row[25:31] = np.asarray(sc.external_wrench, float)
+    return row
+
+
+def _unlane(A, B):
+    """(C, rows, k, L) -> (B, rows, k): the vehicles back in order, the padding dropped."""
+    C, r, k, L = A.shape
+    return np.moveaxis(A, 3, 1).reshape(C * L, r, k)[:B]
+
+
+def _assemble(vehicles, controllers, scenarios, rec, rec_samples, XR, CMDR, UCR, REFR, DISR, NSAT, FIRST, STATUS,
+              B, L, tau_out, k_rec) -> "BatchResult":
+    import xarray as xr
+
+    sc0 = scenarios[0]
+    v0 = vehicles[0]
+    n = v0.n_thrusters
+    nsub = sc0.substeps
+    ns = sc0.n_samples
+    X = _unlane(XR, B)
+    # the sample held over each recorded step (the last step with the last sample)
+    si = np.searchsorted(rec_samples, np.minimum(rec // nsub, ns - 1))
+    CMD = _unlane(CMDR, B)[:, si]
+    UC = _unlane(UCR, B)[:, si]
+    REF = _unlane(REFR, B)[:, si]
+    DIS = _unlane(DISR, B)[:, si]
+    status = STATUS.reshape(-1)[:B]
+    nsat = NSAT.reshape(-1)[:B]
+    first = FIRST.reshape(-1)[:B]
+    F = np.empty_like(CMD)
+    tau = np.empty((B, rec.size, 6))
+    tether_any = any(sc.tether for sc in scenarios)
+    W = np.zeros((B, rec.size, 6)) if tether_any else None
+    diverged_t = np.full(B, np.nan)
+    for b in range(B):
+        v, sc = vehicles[b], scenarios[b]
+        if status[b]:
+            step, sig = divmod(int(status[b]), 1000)
+            diverged_t[b] = step * sc0.dt
+            bad = rec >= step
+            X[b, bad] = np.nan
+        CMD[b] = np.clip(CMD[b], v.allocation.f_min, v.allocation.f_max)
+        p = v.params if sc.tether else v.params._replace(tether_on=0)
+        ok = np.isfinite(X[b]).all(axis=1)
+        Fb = np.full((rec.size, n), np.nan)
+        if ok.any():
+            Fo = np.empty((int(ok.sum()), n))
+            _thrust_log(np.ascontiguousarray(X[b, ok]), np.ascontiguousarray(CMD[b, ok]), p, Fo)
+            Fb[ok] = Fo
+        F[b] = Fb
+        tau[b] = Fb @ v.allocation.T.T
+        if sc.tether:
+            Wb = np.full((rec.size, 6), np.nan)
+            if ok.any():
+                Wo = np.empty((int(ok.sum()), 6))
+                tether_wrench_log(np.ascontiguousarray(X[b, ok]), np.ascontiguousarray(DIS[b, ok]), p, Wo)
+                Wb[ok] = Wo
+            W[b] = Wb
+    time = rec * sc0.dt
+    tn = v0.thruster_names
+    groups = {
+        "state": (X, v0.state_names, v0.state_units),
+        "thrust_command": (CMD, tuple(f"{t}_cmd" for t in tn), ("N",) * n),
+        "thrust": (F, tn, ("N",) * n),
+        "tau": (tau, TAU_NAMES, TAU_UNITS),
+        "reference": (REF, tuple(f"{s}_ref" for s in NU_NAMES + ETA_NAMES), NU_UNITS + ETA_UNITS),
+    }
+    if tether_any:
+        groups["tether"] = (W, tuple(f"{s}_tether" for s in TAU_NAMES), TAU_UNITS)
+    if tau_out:
+        groups["tau_c"] = (UC, tuple(f"tau_c{i + 1}" for i in range(6)), TAU_UNITS)
+    coords = {"vehicle": ("vehicle", np.arange(B)),
+              "time": ("time", time, {"units": "s", "long_name": "time"}),
+              "vehicle_name": ("vehicle", np.array([v.name for v in vehicles], dtype=str)),
+              "tether_on": ("vehicle", np.array([bool(sc.tether) for sc in scenarios]))}
+    data = {}
+    for name, (vals, labels, units) in groups.items():
+        dim = f"{name}_signal"
+        coords[dim] = (dim, np.array(labels, dtype=str))
+        coords[f"{name}_units"] = (dim, np.array(units, dtype=str))
+        data[name] = (("vehicle", "time", dim), vals, {"units": json.dumps(list(units))})
+    data["saturated_samples"] = ("vehicle", nsat, {"long_name": "controller samples with a saturated thruster"})
+    data["first_saturation_time"] = ("vehicle", np.where(first >= 0, first * sc0.controller_dt, np.nan),
+                                     {"units": "s"})
+    data["diverged_time"] = ("vehicle", diverged_t, {"units": "s", "long_name": "time of divergence (NaN: none)"})
+    data["diverged_signal"] = ("vehicle", np.array(
+        ["" if not s else (v0.state_names[(int(s) % 1000) - 1]) for s in status], dtype=str))
+    attrs = {
+        "rovlab_version": rovlab.__version__,
+        "controller": getattr(controllers[0], "name", type(controllers[0]).__name__),
+        "dt": sc0.dt, "controller_dt": sc0.controller_dt, "duration": sc0.duration,
+        "controller_samples": ns, "record_every": k_rec, "record_interval": k_rec * sc0.dt,
+        "thruster_model": v0.thruster_model, "lanes": L,
+        "vehicle_sha256": json.dumps([v.sha256 for v in vehicles]) if B <= 64 else "per vehicle: see vehicles",
+        "compiled_loop": 1, "batched": 1,
+    }
+    ds = xr.Dataset(data_vars=data, coords=coords, attrs=attrs)
+    return BatchResult(ds, tuple(vehicles), tuple(scenarios), tuple(controllers))
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """The record of a batch: one labelled `xarray.Dataset` with a ``vehicle`` dimension.
+
+    ``dataset`` holds a variable per signal group with dims ``(vehicle, time, <group>_signal)``
+    (the groups and labels of `rovlab.sim.result.SimResult`), and per vehicle the number of
+    saturated controller samples, the first saturation, and the time and signal of a divergence.
+    `result` gives one vehicle as a `SimResult` (for the metrics and plots that take one).
+    """
+
+    dataset: object
+    vehicles: tuple
+    scenarios: tuple
+    controllers: tuple
+
+    @property
+    def n_vehicles(self) -> int:
+        return int(self.dataset.sizes["vehicle"])
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """(B,) True where the vehicle's run diverged."""
+        return np.isfinite(self.dataset["diverged_time"].values)
+
+    def result(self, b: int):
+        """Vehicle ``b`` as a `SimResult` (the provenance of its own `simulate` run, less the
+        entries a batch does not keep)."""
+        from rovlab.sim.result import SignalGroup, SimResult
+
+        if isinstance(b, bool) or not isinstance(b, (int, np.integer)) or not 0 <= b < self.n_vehicles:
+            raise InputError(f"BatchResult.result: vehicle index {b!r} outside 0 .. {self.n_vehicles - 1}")
+        ds = self.dataset.isel(vehicle=int(b))
+        groups = {}
+        for g in json.loads(json.dumps([k for k in ds.data_vars if ds[k].ndim == 2])):
+            dim = f"{g}_signal"
+            groups[g] = SignalGroup(g, ds[g].values, tuple(str(s) for s in ds[dim].values),
+                                    tuple(str(s) for s in ds[f"{g}_units"].values))
+        if not self.scenarios[b].tether:
+            groups.pop("tether", None)
+        v, sc = self.vehicles[b], self.scenarios[b]
+        nsat = int(ds["saturated_samples"])
+        events = []
+        if nsat:
+            events.append(f"thrust saturated in {nsat} of {self.dataset.attrs['controller_samples']} samples "
+                          f"(first at t = {float(ds['first_saturation_time']):.3f} s)")
+        prov = {"rovlab_version": rovlab.__version__, "vehicle_name": v.name, "vehicle_sha256": v.sha256,
+                "vehicle_source": v.source, "thruster_model": v.thruster_model,
+                "controller": getattr(self.controllers[b], "name", "controller"), "scenario": sc.name,
+                "dt": sc.dt, "controller_dt": sc.controller_dt, "seed": sc.seed,
+                "tether": sc.tether_model if sc.tether else "none", "compiled_loop": 1, "batched": 1,
+                "controller_samples": int(self.dataset.attrs["controller_samples"]), "saturated_samples": nsat,
+                "record_every": int(self.dataset.attrs["record_every"]),
+                "record_interval": float(self.dataset.attrs["record_interval"]),
+                "scenario_json": json.dumps(sc.to_dict(), sort_keys=True)}
+        return SimResult(time=ds["time"].values, groups=groups, provenance=prov, events=tuple(events))

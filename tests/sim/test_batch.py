@@ -1,0 +1,145 @@
+"""The batched simulator against the single one: a vehicle in a batch is the vehicle alone."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rovlab.errors import InputError, SimulationDiverged
+from rovlab.model.vehicle import Vehicle
+from rovlab.presets import design_controller
+from rovlab.sim.batch import clip_allocator, simulate_batch
+from rovlab.sim.scenario import Scenario
+from rovlab.sim.simulate import simulate
+from rovlab.sim.tether import with_tether
+from vehicle_family import FAMILY, family_vehicle
+
+
+def _variant(base, rng, k):
+    """A reading of ``base`` with its mass, added mass, damping, thrust limits and thruster time
+    constant drawn within +-20 % (weight and buoyancy move with the mass, so the file stays valid)."""
+    s = base.spec
+    f = 1 + 0.4 * (rng.random() - 0.5)
+    rb = s.rigid_body
+    changes = {"rigid_body.mass": rb.mass * f,
+               **{f"rigid_body.{k}": getattr(rb, k) * f for k in ("weight", "buoyancy") if getattr(rb, k) is not None},
+               "damping.linear": [x * (1 + 0.4 * (rng.random() - 0.5)) for x in s.damping.linear],
+               }
+    if s.thruster_model.type == "first_order":
+        changes["thruster_model.time_constant"] = s.thruster_model.time_constant * (1 + 0.4 * (rng.random() - 0.5))
+    if s.added_mass.model == "diagonal":
+        changes["added_mass.diagonal"] = [x * (1 + 0.4 * (rng.random() - 0.5)) for x in s.added_mass.diagonal]
+    for i, t in enumerate(s.thrusters):
+        changes[f"thrusters.{i}.max_thrust"] = t.max_thrust * (1 + 0.4 * (rng.random() - 0.5))
+    return base.with_fields(changes)
+
+
+def _scenario(rng, k, tether, duration=6.0, wrench=2.0):
+    return Scenario(duration=duration, dt=0.01, controller_dt=0.02,
+                    eta_ref=tuple(rng.normal(0.0, 1.0, 6) * [1.0, 1.0, 0.5, 0.0, 0.0, 0.5]),
+                    current=(0.15 * rng.random(), rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)),
+                    tether=tether, boat_drift=(rng.uniform(0, 10), rng.uniform(-3, 3)), drift_time=3.0,
+                    external_wrench=tuple(rng.normal(0.0, wrench, 6)),
+                    noise_std=(0.002,) * 12 if k % 2 else (0.0,) * 12, seed=k)
+
+
+def _assert_same(single, batched, tol):
+    assert set(single.groups) == set(batched.groups)
+    for g in single.groups:
+        a, b = single.groups[g].values, batched.groups[g].values
+        assert a.shape == b.shape, g
+        scale = max(1.0, float(np.abs(a).max()))
+        assert np.abs(a - b).max() <= tol * scale, (g, float(np.abs(a - b).max()))
+    assert single.provenance["saturated_samples"] == batched.provenance["saturated_samples"]
+
+
+def test_64_vehicles_each_equal_its_own_run():
+    """64 RRC ROV II readings (mass, added mass, damping, thrust limits, time constants), each with
+    its own PD design (the vehicle's rule), set point, current, drift, wrench and noise seed, a third
+    with the tether fit: each vehicle's record in the batch equals its `simulate` run to 1e-12."""
+    rng = np.random.default_rng(13)
+    base = Vehicle.from_file()
+    vs, cs, scs = [], [], []
+    for k in range(64):
+        v = _variant(base, rng, k)
+        tether = k % 3 == 0
+        v = with_tether(v) if tether else v
+        vs.append(v)
+        cs.append(design_controller(v, "pd").controller)
+        scs.append(_scenario(rng, k, tether))
+    br = simulate_batch(vs, cs, scs)
+    assert br.n_vehicles == 64
+    gains = {tuple(c.law_.Kp if hasattr(c, "law_") else c.inner.Kp) for c in cs}
+    assert len(gains) > 1, "the designs should differ with the vehicles"
+    for k in range(64):
+        _assert_same(simulate(vs[k], cs[k], scs[k]), br.result(k), 1e-12)
+    assert not br.diverged.any()
+
+
+@pytest.mark.parametrize("name", sorted(FAMILY))
+def test_family_vehicle_batched_equals_single(name):
+    """Every vehicle of the test family (4 to 8 thrusters, static or first-order, tether or not):
+    three readings in one batch, PD with and without its reference model, record every 7 steps."""
+    base = family_vehicle(name)
+    rng = np.random.default_rng(len(name))
+    tether = FAMILY[name].tether
+    vs = [base] + [_variant(base, rng, k) for k in (1, 2)]
+    if tether:
+        vs = [with_tether(v) for v in vs]
+    for ref in (True, False):
+        cs = [design_controller(v, "pd", params={"reference_model": ref}).controller for v in vs]
+        # a wrench of 0.2 % of the vehicle's weight (2 N on the RRC ROV II)
+        scs = [_scenario(rng, k, tether, duration=3.0, wrench=2e-3 * base.spec.weight) for k in range(3)]
+        # the family's files ask for the allocation QP, which a batch cannot run: both take the clip
+        br = simulate_batch(vs, cs, scs, record_every=7, allocation="clip")
+        for k in range(3):
+            _assert_same(simulate(vs[k], cs[k], scs[k], record_every=7, allocator=clip_allocator(vs[k])),
+                         br.result(k), 1e-12)
+
+
+def test_dataset_layout_and_padding():
+    """A batch smaller than a chunk is padded and the padding dropped; the Dataset is labelled."""
+    v = Vehicle.from_file()
+    c = design_controller(v, "pd").controller
+    sc = Scenario(duration=1.0, eta_ref=(1.0, 0, 0, 0, 0, 0))
+    br = simulate_batch([v] * 3, [c] * 3, [sc] * 3, lanes=8)
+    ds = br.dataset
+    assert ds.sizes["vehicle"] == 3 and ds.sizes["time"] == 101
+    assert list(ds["state"].dims) == ["vehicle", "time", "state_signal"]
+    assert "x" in list(ds["state_signal"].values)
+    # three identical vehicles: three identical records
+    np.testing.assert_array_equal(ds["state"].values[0], ds["state"].values[2])
+
+
+def test_divergence_is_reported_per_vehicle():
+    """A vehicle started rolling fast at 80 deg passes the Euler-angle bound: the batch marks it
+    (time and signal as the single run's error) and the other vehicle runs on unharmed."""
+    v = Vehicle.from_file()
+    c = design_controller(v, "pd").controller
+    calm = Scenario(duration=2.0, eta_ref=(1.0, 0, 0, 0, 0, 0))
+    tipped = Scenario(duration=2.0, eta_ref=(1.0, 0, 0, 0, 0, 0), x0=(0, 0, 0, 3.0, 0, 0, 0, 0, 0, 1.4, 0, 0))
+    br = simulate_batch([v, v], [c, c], [calm, tipped])
+    with pytest.raises(SimulationDiverged) as err:
+        simulate(v, c, tipped)
+    assert not br.diverged[0]
+    assert br.diverged[1] and br.dataset["diverged_signal"].values[1] == "phi"
+    assert br.dataset["diverged_time"].values[1] == pytest.approx(err.value.t, abs=0.011)
+    assert np.isnan(br.dataset["state"].values[1, -1]).all()
+    _assert_same(simulate(v, c, calm), br.result(0), 1e-12)
+
+
+def test_refuses_what_it_cannot_batch():
+    v = Vehicle.from_file()
+    sc = Scenario(duration=1.0)
+    pd = design_controller(v, "pd").controller
+    with pytest.raises(InputError, match="no compiled law"):
+        simulate_batch(v, design_controller(v, "pid").controller, sc)
+    with pytest.raises(InputError, match="time grid"):
+        simulate_batch([v, v], [pd, pd], [sc, Scenario(duration=2.0)])
+    with pytest.raises(InputError, match="2 vehicles"):
+        simulate_batch([v, v], [pd, pd, pd], sc)
+    with pytest.raises(InputError, match="allocation='clip'"):
+        fam = family_vehicle("bluerov2")
+        simulate_batch(fam, design_controller(fam, "pd").controller, sc)
+    with pytest.raises(InputError, match="tether fit"):
+        simulate_batch(v, pd, Scenario(duration=1.0, tether=True))
