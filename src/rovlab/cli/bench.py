@@ -38,6 +38,44 @@ def _print_bench_sim(r: dict) -> None:
                       f"from rovlab's trajectory over {r['peer_steps'] * 0.01:g} s: {diffs}")
 
 
+@bench_app.command("batch")
+def bench_batch(
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    vehicles: int = typer.Option(1024, help="Vehicles in the batch."),
+    seconds: float = typer.Option(10.0, help="Simulated seconds (at 100 Hz)."),
+    repeat: int = typer.Option(3, help="Timed repetitions of the batch (median reported)."),
+):
+    """B vehicles' closed loops at once (PD, thruster lag, tether) against the single loop and numpy."""
+    from rovlab.bench.batch import run
+
+    _whole(vehicles, "--vehicles", 1, 1_000_000)
+    _whole(repeat, "--repeat", 1, 1000)
+    if not (0.01 <= seconds <= 3600) or round(seconds * 100) != seconds * 100:
+        raise InputError(f"--seconds: {seconds:g}; must be a whole number of 10 ms steps from 0.01 to 3600 s")
+    from rovlab.sim.batch import batch_size
+    from rovlab._validate import check_memory
+    from rovlab.sim.scenario import Scenario
+
+    size = batch_size(vehicles, 16, 4, Scenario(duration=seconds), max(1, int(round(seconds * 10))))
+    check_memory(size.result_bytes, f"a batch of {vehicles:,} vehicles", "lower --vehicles")
+    _emit(run(vehicles=vehicles, seconds=seconds, repeat=repeat), as_json, _print_bench_batch)
+
+
+def _print_bench_batch(r: dict) -> None:
+    t = Table(title=r["case"])
+    t.add_column("implementation")
+    t.add_column("vehicle-steps per s", justify="right")
+    t.add_column("batched is", justify="right")
+    t.add_row(f"rovlab batched ({r['threads']} threads)", f"{r['batched_vehicle_steps_per_s']:.3g}", "")
+    t.add_row("rovlab batched, PD behind its reference model", f"{r['batched_reference_model_vehicle_steps_per_s']:.3g}",
+              "")
+    for k, val in r["peers"].items():
+        t.add_row(k, f"{val:.3g}", f"{r['ratios'][k]:.1f}x faster")
+    out_console.print(t)
+    out_console.print(f"first call (compile or cache load): {r['compile_s']:.2f} s; largest state difference from "
+                      f"the numpy batch after {r['numpy_steps']} steps: {r['max_abs_state_diff']['numpy-vectorised']:.2g}")
+
+
 @bench_app.command("analysis")
 def bench_analysis(
     as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
