@@ -133,7 +133,7 @@ def test_refuses_what_it_cannot_batch():
     sc = Scenario(duration=1.0)
     pd = design_controller(v, "pd").controller
     with pytest.raises(InputError, match="no compiled law"):
-        simulate_batch(v, design_controller(v, "pid").controller, sc)
+        simulate_batch(v, design_controller(v, "mpc").controller, sc)
     with pytest.raises(InputError, match="time grid"):
         simulate_batch([v, v], [pd, pd], [sc, Scenario(duration=2.0)])
     with pytest.raises(InputError, match="2 vehicles"):
@@ -143,3 +143,24 @@ def test_refuses_what_it_cannot_batch():
         simulate_batch(fam, design_controller(fam, "pd").controller, sc)
     with pytest.raises(InputError, match="tether fit"):
         simulate_batch(v, pd, Scenario(duration=1.0, tether=True))
+
+
+@pytest.mark.parametrize("name", ["pid", "p-pi", "smc", "fuzzy", "pd-lqg-ltr", "pd-hinf"])
+def test_every_compiled_preset_batched_equals_single(name):
+    """Each compiled preset on four RRC ROV II readings (its design derived from each reading):
+    the batch equals the single compiled runs to 1e-12, and the compiled single run equals the
+    controller sampled in Python to round-off (the Python path multiplies with BLAS and solves
+    T_Theta with LAPACK)."""
+    rng = np.random.default_rng(7)
+    base = Vehicle.from_file()
+    vs = [base] + [_variant(base, rng, k) for k in range(3)]
+    cs = [design_controller(v, name).controller for v in vs]
+    scs = [_scenario(rng, k, False, duration=4.0) for k in range(4)]
+    br = simulate_batch(vs, cs, scs)
+    for k in range(4):
+        single = simulate(vs[k], cs[k], scs[k])
+        assert single.provenance["compiled_loop"] == 1
+        _assert_same(single, br.result(k), 1e-12)
+    python = simulate(vs[1], cs[1], scs[1], compiled=False)
+    assert python.provenance["compiled_loop"] == 0
+    _assert_same(python, br.result(1), 1e-9)

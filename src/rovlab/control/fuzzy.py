@@ -47,7 +47,8 @@ default resolution, against about 0.1 s).  The only approximation left in the lo
 interpolation between grid points (about 1e-3 at the default 201 x 201, first order in the grid
 step because the surface has kinks off the grid); choose ``resolution - 1`` a multiple of
 ``n_sets - 1`` so that the set breakpoints lie on the grid.  The table is symmetrised, ``T(-e, -de) = -T(e, de)``, to remove
-round-off.
+round-off.  `fuzzy_kernel_step` runs the same step (measured rate) compiled with numba, the table
+in its parameter vector, for the simulator's compiled loop.
 
 Steady-state error.  A fuzzy PD is a static map ``u = Ku f(Ke e, Kde de)`` with ``f(0, 0) = 0``
 and no integral action.  In steady state de = 0, so any constant force the plant needs at the set
@@ -72,6 +73,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
+
+from rovlab.control._compiled import np_clip
 
 from rovlab.control.pid import _FilteredDerivative
 from rovlab._validate import as_vector, channel_count, check_choice, check_dt, per_channel
@@ -228,6 +232,97 @@ def compile_table(n_sets: int = 5, resolution: int = 201, compiler: str = "vecto
     return g, T
 
 
+#: the scalar header of the compiled law's parameters: [n, dt, resolution, (resolution-1)/2,
+#: integral (0/1), derivative of c r (0/1)]
+_FUZZY_HEADER = 6
+#: per-channel blocks of the compiled law's parameters: Ke, Kde, Ku, Ki, I_max, integral cap
+#: I_max/Ki, c, and the rate filter's a and g
+_FUZZY_BLOCKS = 9
+
+
+def fuzzy_kernel_sizes(n: int, resolution: int) -> tuple[int, int]:
+    """(memory, parameter) sizes of `fuzzy_kernel_step` for ``n`` channels and a
+    ``resolution x resolution`` table: memory [integral (n) | filter past input (n) | filter
+    output (n) | started]; parameters the header, the per-channel blocks and the table."""
+    n, resolution = int(n), int(resolution)
+    return 3 * n + 1, _FUZZY_HEADER + _FUZZY_BLOCKS * n + resolution * resolution
+
+
+@njit(cache=True)
+def fuzzy_kernel_step(t, y, r, ydot, mem, cpar, out):
+    """Compiled `FuzzyPDController.step` with a measured rate (``measurement_rate=True``); the
+    same operations in the same order, the table interpolated as `FuzzyPDController._interp`
+    (its per-cell bilinear coefficients formed from the four corners as the controller forms
+    them once).
+
+    cpar = [n, dt, res, (res - 1)/2, integral (0/1), c_any (0/1) | Ke (n) | Kde (n) | Ku (n) |
+    Ki (n) | I_max (n, may be inf) | cap = I_max/Ki or 0 (n) | c (n) | a (n) | g (n) |
+    table (res*res, row-major: [a, b] at (e_n, de_n) = (grid[a], grid[b]))], the grid
+    ``linspace(-1, 1, res)`` implied;
+    mem = [integral of e (n) | rate filter: past input (n), output (n) | started (0/1)]
+    (all zero at reset).  ``out`` (n,) receives u.
+    """
+    n = int(cpar[0])
+    dt = cpar[1]
+    res = int(cpar[2])
+    inv_step = cpar[3]
+    has_i = cpar[4] > 0.5
+    c_any = cpar[5] > 0.5
+    h = _FUZZY_HEADER
+    oKe, oKde, oKu, oKi, oIm, ocap, oc, oa, og = (h, h + n, h + 2 * n, h + 3 * n, h + 4 * n,
+                                                  h + 5 * n, h + 6 * n, h + 7 * n, h + 8 * n)
+    oT = h + 9 * n
+    m = res - 1
+    de = np.empty(n)
+    if c_any:
+        # the filtered derivative of c r (`rovlab.control.pid._FilteredDerivative`): the first
+        # sample after reset takes the past equal to the present
+        if mem[3 * n] == 0.0:
+            for i in range(n):
+                mem[n + i] = cpar[oc + i] * r[i]
+            mem[3 * n] = 1.0
+        for i in range(n):
+            x = cpar[oc + i] * r[i]
+            d = mem[2 * n + i] * cpar[oa + i] + (x - mem[n + i]) * cpar[og + i]
+            mem[2 * n + i] = d
+            mem[n + i] = x
+            de[i] = d - ydot[i]
+    else:
+        for i in range(n):
+            de[i] = -ydot[i]
+    for i in range(n):
+        e = r[i] - y[i]
+        integ = 0.0
+        if has_i:
+            # the term from the integral before this sample's update (forward Euler)
+            integ = np_clip(cpar[oKi + i] * mem[i], -cpar[oIm + i], cpar[oIm + i])
+            inc = dt * e if abs(cpar[oKe + i] * e) < 1.0 else 0.0
+            cap = cpar[ocap + i]
+            mem[i] = np_clip(mem[i] + inc, -cap, cap)
+        en = np_clip(e * cpar[oKe + i], -1.0, 1.0)
+        dn = np_clip(de[i] * cpar[oKde + i], -1.0, 1.0)
+        # bilinear in cell (ie, id): u = c0 + c1 fe + fd (c2 + c3 fe)
+        pe = (en + 1.0) * inv_step
+        pd = (dn + 1.0) * inv_step
+        ie = min(int(pe), m - 1)
+        id_ = min(int(pd), m - 1)
+        fe = pe - ie
+        fd = pd - id_
+        k00 = oT + ie * res + id_
+        t00 = cpar[k00]
+        t01 = cpar[k00 + 1]
+        t10 = cpar[k00 + res]
+        t11 = cpar[k00 + res + 1]
+        c1 = t10 - t00
+        c2 = t01 - t00
+        c3 = t11 - t10 - t01 + t00
+        u = t00 + fe * c1 + fd * (c2 + fe * c3)
+        u = u * cpar[oKu + i]
+        if has_i:
+            u = u + integ
+        out[i] = u
+
+
 class FuzzyPDController:
     """Per-channel fuzzy PD running the compiled table (see module docstring).
 
@@ -267,6 +362,36 @@ class FuzzyPDController:
         self._e = np.zeros(n)
         self._de = np.zeros(n)
         self._x = np.zeros(n)
+
+    def kernel_parameters(self) -> np.ndarray:
+        """The law as `fuzzy_kernel_step`'s parameters (`fuzzy_kernel_sizes`), the table included.
+
+        Raises
+        ------
+        NotImplementedError
+            A controller that differentiates the error itself (``measurement_rate=False``).
+        """
+        if not self.measurement_rate:
+            raise NotImplementedError("FuzzyPDController.kernel_parameters: the compiled law "
+                                      "takes the measured rate (measurement_rate=True)")
+        n, res = self.n, self._res
+        par = np.zeros(fuzzy_kernel_sizes(n, res)[1])
+        par[0:_FUZZY_HEADER] = (n, self.dt, res, self._inv_step, 1.0 if self._has_i else 0.0,
+                                1.0 if self._c_any else 0.0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cap = np.where(self.Ki > 0, self.I_max / self.Ki, 0.0)
+        o = _FUZZY_HEADER
+        for block in (self.Ke, self.Kde, self.Ku, self.Ki, self.I_max, cap, self.c,
+                      self._diff.a, self._diff.g):
+            par[o:o + n] = block
+            o += n
+        par[o:] = np.asarray(self.table, float).ravel()
+        return par
+
+    def kernel_memory(self) -> np.ndarray:
+        """`fuzzy_kernel_step`'s memory in the reset state (all zero: integral, rate filter,
+        not started)."""
+        return np.zeros(fuzzy_kernel_sizes(self.n, self._res)[0])
 
     def reset(self) -> None:
         """Clear the rate estimate and the integral."""

@@ -4,10 +4,93 @@ from __future__ import annotations
 
 import control
 import numpy as np
+from numba import njit
 
 from rovlab._validate import positive
 from rovlab.errors import InputError
 from rovlab.linear.lti import as_plant, minimal_realization
+
+
+@njit(cache=True)
+def lti_kernel_step(t, y, r, ydot, mem, cpar, out):
+    """Compiled `LTIController.step`, behind the scaling compensators of
+    `rovlab.control.vehicle_channels.ScaledInner` when it has them: e = Post (r - y) (Post r -
+    Post y), u = Pre (C x + D e), x <- A x + B e.
+
+    cpar = [n_y, n_u, n_e, n_k (controller outputs), n_x, scaled | Post (n_e x n_y) | Pre (n_u x
+    n_k) | A | B | C | D (row-major)], mem = [x (n_x) | scratch (n_x + n_e + n_k)].  The Python
+    runtime multiplies with BLAS, so the two agree to round-off, not bit for bit.
+    """
+    ny, nu, ne, nk, nx = int(cpar[0]), int(cpar[1]), int(cpar[2]), int(cpar[3]), int(cpar[4])
+    scaled = cpar[5] > 0.5
+    o = 6
+    post = cpar[o:o + ne * ny]
+    o += ne * ny
+    pre = cpar[o:o + nu * nk]
+    o += nu * nk
+    A = cpar[o:o + nx * nx]
+    o += nx * nx
+    B = cpar[o:o + nx * ne]
+    o += nx * ne
+    C = cpar[o:o + nk * nx]
+    o += nk * nx
+    D = cpar[o:o + nk * ne]
+    x = mem[0:nx]
+    xn = mem[nx:2 * nx]
+    e = mem[2 * nx:2 * nx + ne]
+    u = mem[2 * nx + ne:2 * nx + ne + nk]
+    for i in range(ne):
+        if scaled:
+            ys = 0.0
+            rs = 0.0
+            for j in range(ny):
+                ys += post[i * ny + j] * y[j]
+                rs += post[i * ny + j] * r[j]
+            e[i] = rs - ys
+        else:
+            e[i] = r[i] - y[i]
+    for i in range(nk):
+        acc = 0.0
+        for j in range(nx):
+            acc += C[i * nx + j] * x[j]
+        for j in range(ne):
+            acc += D[i * ne + j] * e[j]
+        u[i] = acc
+    for i in range(nx):
+        acc = 0.0
+        for j in range(nx):
+            acc += A[i * nx + j] * x[j]
+        for j in range(ne):
+            acc += B[i * ne + j] * e[j]
+        xn[i] = acc
+    for i in range(nx):
+        x[i] = xn[i]
+    for i in range(nu):
+        if scaled:
+            acc = 0.0
+            for j in range(nk):
+                acc += pre[i * nk + j] * u[j]
+            out[i] = acc
+        else:
+            out[i] = u[i]
+
+
+def lti_kernel_parameters(law, pre=None, post=None) -> np.ndarray:
+    """`lti_kernel_step`'s parameters of the `LTIController` ``law``, with the compensators
+    ``pre`` (n_u x n_k) and ``post`` (n_e x n_y) when it runs on a scaled plant."""
+    nk, ne = law.D_d_.shape
+    nx = law.A_d_.shape[0]
+    scaled = pre is not None
+    post = np.eye(ne) if post is None else np.asarray(post, float)
+    pre = np.eye(nk) if pre is None else np.asarray(pre, float)
+    head = [post.shape[1], pre.shape[0], ne, nk, nx, float(scaled)]
+    return np.concatenate([np.asarray(head, float), post.ravel(), pre.ravel(), law.A_d_.ravel(), law.B_d_.ravel(),
+                           law.C_d_.ravel(), law.D_d_.ravel()]).astype(float)
+
+
+def lti_kernel_memory(law) -> np.ndarray:
+    nk, ne = law.D_d_.shape
+    return np.zeros(2 * law.A_d_.shape[0] + ne + nk)
 
 
 class LTIController:
@@ -97,6 +180,14 @@ class LTIController:
         u = self.C_d_ @ self.x_ + self.D_d_ @ e
         self.x_ = self.A_d_ @ self.x_ + self.B_d_ @ e
         return u
+
+    def kernel_parameters(self) -> np.ndarray:
+        """`lti_kernel_step`'s parameters (no scaling)."""
+        return lti_kernel_parameters(self)
+
+    def kernel_memory(self) -> np.ndarray:
+        """`lti_kernel_step`'s memory at reset (the controller state zero)."""
+        return lti_kernel_memory(self)
 
     def __repr__(self) -> str:
         return (f"LTIController(name={self.name!r}, order={self.A_d_.shape[0]}, n={self.n}, "

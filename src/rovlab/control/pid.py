@@ -59,7 +59,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
+from rovlab.control._compiled import np_clip
 from rovlab._validate import as_vector, channel_count, check_choice, check_dt, limits, per_channel
 from rovlab.control.base import Design
 from rovlab.control.tuning import fill_from_rule, is_vehicle_plant
@@ -135,6 +137,57 @@ class _FilteredDerivative:
 # ---------------------------------------------------------------------------------------------
 # PID
 # ---------------------------------------------------------------------------------------------
+
+#: anti-windup modes of the compiled law
+_AW_CODE = {None: 0.0, "back-calculation": 1.0, "clamping": 2.0}
+
+
+def pid_kernel_sizes(n: int) -> tuple[int, int]:
+    """(memory, parameters) of `pid_kernel_step` for n channels."""
+    return 3 * n + 1, 4 + 10 * n
+
+
+@njit(cache=True)
+def pid_kernel_step(t, y, r, ydot, mem, cpar, out):
+    """Compiled `PIDController.step` (a measured rate, or no derivative term); the same
+    operations in the same order.
+
+    cpar = [n, anti-windup (0 none, 1 back-calculation, 2 clamping), has D, c any | Kp | b | c |
+    Kd | Ki dt | dt / Tt | umin | umax | filter a | filter g (n each)]; mem = [I | filter past |
+    filter output (n each) | started].
+    """
+    n = int(cpar[0])
+    aw, has_d, c_any = cpar[1], cpar[2] > 0.5, cpar[3] > 0.5
+    Kp, b, c, Kd = cpar[4:4 + n], cpar[4 + n:4 + 2 * n], cpar[4 + 2 * n:4 + 3 * n], cpar[4 + 3 * n:4 + 4 * n]
+    kidt, awg = cpar[4 + 4 * n:4 + 5 * n], cpar[4 + 5 * n:4 + 6 * n]
+    umin, umax = cpar[4 + 6 * n:4 + 7 * n], cpar[4 + 7 * n:4 + 8 * n]
+    fa, fg = cpar[4 + 8 * n:4 + 9 * n], cpar[4 + 9 * n:4 + 10 * n]
+    I, prev, d = mem[0:n], mem[n:2 * n], mem[2 * n:3 * n]
+    if has_d and c_any and mem[3 * n] == 0.0:
+        for i in range(n):
+            prev[i] = c[i] * r[i]
+        mem[3 * n] = 1.0
+    for i in range(n):
+        e = r[i] - y[i]
+        v = (b[i] * r[i] - y[i]) * Kp[i] + I[i]
+        if has_d:
+            if c_any:
+                x = c[i] * r[i]
+                d[i] = d[i] * fa[i] + (x - prev[i]) * fg[i]
+                prev[i] = x
+                tmp = d[i] - ydot[i]
+            else:
+                tmp = -ydot[i]
+            v += tmp * Kd[i]
+        u = np_clip(v, umin[i], umax[i])
+        out[i] = u
+        inc = kidt[i] * e
+        if aw == 1.0:
+            inc += (u - v) * awg[i]
+        elif aw == 2.0:
+            if (v - u) * e > 0.0:
+                inc = 0.0
+        I[i] += inc
 
 class PIDController:
     """Per-channel discrete PID produced by :meth:`PIDDesign.design` (see module docstring).
@@ -242,6 +295,26 @@ class PIDController:
             tmp[x > 0.0] = 0.0
         self._I += tmp
         return u.copy()
+
+    def kernel_parameters(self) -> np.ndarray:
+        """The law as `pid_kernel_step`'s parameters.
+
+        Raises
+        ------
+        NotImplementedError
+            A derivative term on a differentiated measurement (``measurement_rate=False`` with
+            Kd > 0): the compiled law takes the measured rate.
+        """
+        if self._has_d and not self.measurement_rate:
+            raise NotImplementedError("PIDController: the compiled law needs the measured rate for its D term")
+        n = self.n
+        head = [float(n), _AW_CODE[self.anti_windup], float(self._has_d), float(self._c_any)]
+        return np.concatenate([head, self.Kp, self.b, self.c, self.Kd, self._ki_dt, self._aw, self.umin,
+                               self.umax, self._diff.a, self._diff.g]).astype(float)
+
+    def kernel_memory(self) -> np.ndarray:
+        """`pid_kernel_step`'s memory at reset."""
+        return np.zeros(pid_kernel_sizes(self.n)[0])
 
     def __repr__(self) -> str:
         return (f"PIDController(n={self.n}, Kp={self.Kp}, Ki={self.Ki}, Kd={self.Kd}, "

@@ -39,7 +39,9 @@ Discrete-time notes (documented choices):
   logged as a warning;
 * without ``measurement_rate`` the rate is the filtered backward difference of y (``Tf``, 0 = plain
   difference); the reference rate and acceleration are zero (set-point regulation) unless the
-  caller passes ``rdot`` / ``rddot``.
+  caller passes ``rdot`` / ``rddot``;
+* `smc_kernel_step` is the same law compiled (numba) for the simulator's compiled loop, for the
+  case the vehicle designs use: measured rate, linear model M, D, ``rdot = rddot = 0``.
 
 References
 ----------
@@ -56,6 +58,9 @@ import logging
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
+
+from rovlab.control._compiled import np_clip
 
 from rovlab.control.pid import _FilteredDerivative
 from rovlab._validate import as_vector, channel_count, check_dt, per_channel
@@ -64,9 +69,84 @@ from rovlab.control.tuning import fill_from_rule, is_vehicle_plant
 from rovlab.control.vehicle_channels import on_vehicle
 from rovlab.errors import DesignError, InputError
 
-__all__ = ["SlidingModeDesign", "SlidingModeController", "smc_rule"]
+__all__ = ["SlidingModeDesign", "SlidingModeController", "smc_rule", "smc_kernel_step",
+           "smc_kernel_sizes"]
 
 _log = logging.getLogger("rovlab")
+
+#: size of the scalar header of the compiled law's parameters [n, dt, integral, diagonal]; the
+#: per-channel blocks and the model follow (`smc_kernel_step`)
+_SMC_HEADER = 4
+
+
+def smc_kernel_sizes(n: int) -> tuple[int, int]:
+    """(memory, parameter) sizes of `smc_kernel_step` for ``n`` channels: the memory is the
+    integral of e (n); the parameters a header [n, dt, integral, diagonal], six per-channel
+    blocks and the model matrices M, D (n x n each, row-major)."""
+    n = int(n)
+    return n, _SMC_HEADER + 6 * n + 2 * n * n
+
+
+@njit(cache=True)
+def smc_kernel_step(t, y, r, ydot, mem, cpar, out):
+    """Compiled `SlidingModeController.step` with a measured rate (``measurement_rate=True``,
+    ``rdot = rddot = 0``), the linear model M, D; the same operations in the same order.
+
+    cpar = [n, dt, integral (0/1), diagonal (0/1) | 2 lam or lam (n) | lam^2 or 0 (n) |
+    1/phi (n) | K (n) | Kd (n) | umax (n, may be inf) | M (n*n, row-major) | D (n*n)];
+    mem = [int(e) dt (n)] (zero at reset).  ``out`` (n,) receives u.
+    """
+    n = int(cpar[0])
+    dt = cpar[1]
+    integral = cpar[2] > 0.5
+    diag = cpar[3] > 0.5
+    o2l = _SMC_HEADER
+    ol2 = o2l + n
+    oip = ol2 + n
+    oK = oip + n
+    oKd = oK + n
+    oum = oKd + n
+    oM = oum + n
+    oD = oM + n * n
+    e = np.empty(n)
+    sv = np.empty(n)
+    ar = np.empty(n)
+    for i in range(n):
+        ei = y[i] - r[i]
+        e[i] = ei
+        # s = ed + (2) lam e (+ lam^2 z);  a_r = -(2) lam ed (- lam^2 e)
+        s = cpar[o2l + i] * ei
+        s = s + ydot[i]
+        sv[i] = s + cpar[ol2 + i] * mem[i]
+        a = -(cpar[o2l + i] * ydot[i])
+        ar[i] = a - cpar[ol2 + i] * ei
+    for i in range(n):
+        s = sv[i]
+        if diag:
+            uc = cpar[oM + i * n + i] * ar[i]
+            uc = uc + cpar[oD + i * n + i] * ydot[i]
+        else:
+            acc = 0.0
+            for j in range(n):
+                acc += cpar[oM + i * n + j] * ar[j]
+            acc2 = 0.0
+            for j in range(n):
+                acc2 += cpar[oD + i * n + j] * ydot[j]
+            uc = acc + acc2
+        uc = uc - cpar[oKd + i] * s
+        # switching term on the boundary layer: K sat(s / phi)
+        sw = np_clip(s * cpar[oip + i], -1.0, 1.0)
+        sw = sw * cpar[oK + i]
+        uc = uc - sw
+        umax = cpar[oum + i]
+        u = np_clip(uc, -umax, umax)
+        out[i] = u
+        if integral:
+            # conditional integration: freeze z where it would push u further into saturation
+            dz = dt * e[i]
+            if (uc - u) * e[i] < 0.0:
+                dz = 0.0
+            mem[i] = mem[i] + dz
 
 
 class SlidingModeController:
@@ -108,6 +188,38 @@ class SlidingModeController:
         self._uc = np.zeros(n)
         self._dz = np.zeros(n)
         self._tmp = np.zeros(n)
+
+    def kernel_parameters(self) -> np.ndarray:
+        """The law as `smc_kernel_step`'s parameters (`smc_kernel_sizes`).
+
+        Raises
+        ------
+        NotImplementedError
+            A controller the compiled law does not cover: a model callable instead of M, D, or
+            a rate estimated from y (``measurement_rate=False``).
+        """
+        if self.model is not None:
+            raise NotImplementedError("SlidingModeController.kernel_parameters: the compiled law "
+                                      "takes the linear model M, D, not a model callable")
+        if not self.measurement_rate:
+            raise NotImplementedError("SlidingModeController.kernel_parameters: the compiled law "
+                                      "takes the measured rate (measurement_rate=True)")
+        n = self.n
+        par = np.zeros(smc_kernel_sizes(n)[1])
+        par[0:_SMC_HEADER] = n, self.dt, 1.0 if self.integral else 0.0, 1.0 if self._diag else 0.0
+        o = _SMC_HEADER
+        for block in (self._two_lam, self._lam2, self._inv_phi, self.K, self.Kd, self.umax):
+            par[o:o + n] = block
+            o += n
+        M = np.diag(self.M) if self._diag else self.M
+        D = np.diag(self.D) if self._diag else self.D
+        par[o:o + n * n] = np.asarray(M, float).ravel()
+        par[o + n * n:o + 2 * n * n] = np.asarray(D, float).ravel()
+        return par
+
+    def kernel_memory(self) -> np.ndarray:
+        """`smc_kernel_step`'s memory in the reset state: the integral of e, zero."""
+        return np.zeros(smc_kernel_sizes(self.n)[0])
 
     @property
     def sigma(self) -> np.ndarray:

@@ -68,6 +68,18 @@ class BodyFrameChannels:
     def dofs(self) -> tuple:
         return self.channels.dofs
 
+    def kernel(self):
+        """(code, memory, parameters) of the compiled loop (`rovlab.control.kernels.channels_kernel`).
+
+        Raises
+        ------
+        NotImplementedError
+            The channel law has no compiled form (the simulator then calls `step`).
+        """
+        from rovlab.control.kernels import channels_kernel
+
+        return channels_kernel(self)
+
     def reset(self) -> None:
         self.inner.reset()
 
@@ -129,6 +141,19 @@ class ScaledInner:
     def step(self, t, y, r) -> np.ndarray:
         return self.pre @ np.asarray(self.inner.step(t, self.post @ np.asarray(y, float),
                                                       self.post @ np.asarray(r, float)), float)
+
+    def kernel_parameters(self) -> np.ndarray:
+        """The compiled LTI law with the compensators (`rovlab.control.lti_controller.lti_kernel_step`)."""
+        from rovlab.control.lti_controller import LTIController, lti_kernel_parameters
+
+        if not isinstance(self.inner, LTIController):
+            raise NotImplementedError(f"ScaledInner: no compiled law for a {type(self.inner).__name__}")
+        return lti_kernel_parameters(self.inner, self.pre, self.post)
+
+    def kernel_memory(self) -> np.ndarray:
+        from rovlab.control.lti_controller import lti_kernel_memory
+
+        return lti_kernel_memory(self.inner)
 
 
 def on_vehicle(law, plant, name: str, output_kind: str = "tau_c", reference_model=None, dt=None):

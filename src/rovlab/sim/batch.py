@@ -27,14 +27,22 @@ the batch: its ``status`` names the time and the signal, and its record is NaN f
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable
 
-import numpy as np
-from numba import njit, prange
+# Threads that wait passively between parallel regions.  With GNU OpenMP's default (spin first)
+# and as many workers as cores, the spinning workers take the core the calling thread needs:
+# measured here, a parallel call doing nothing cost 1.8-7 ms instead of 4 us, which is the whole
+# budget of a vector environment's step (`BatchPlant.step`).  libgomp reads the variable when it
+# is loaded (numba's first parallel call); a value the user set is kept.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
+from numba import njit, prange  # noqa: E402
 
 import rovlab
-from rovlab.control.kernels import controller_batch_step
+from rovlab.control.kernels import controller_batch_step, kernel_of
 from rovlab.errors import InputError
 from rovlab.model.batch_kernel import RHS_ROWS, batch_params, batch_rk4, chunk
 from rovlab.model.kernel import D_SIZE, tether_wrench_log
@@ -217,14 +225,18 @@ def _check_batch(vehicles, controllers, scenarios):
                              f"({vehicles[k].name}) has no tether fit: use rovlab.sim.tether.with_tether(vehicle)")
     kinds = set()
     codes = set()
+    from rovlab.control.kernels import kernel_of
+
     for k, c in enumerate(controllers):
-        if not hasattr(c, "kernel"):
+        kern = kernel_of(c)
+        if kern is None:
             raise InputError(
-                f"simulate_batch: controller {k} ({getattr(c, 'name', type(c).__name__)!r}) has no compiled law "
-                "(kernel()); a batch runs the compiled laws of rovlab.control.kernels (the 'pd' preset, with or "
-                "without its reference model, and open-loop thrust); run this one with rovlab.sim.simulate")
+                f"simulate_batch: controller {k} ({getattr(c, 'name', type(c).__name__)!r}) has no compiled law; "
+                "a batch runs the compiled laws of rovlab.control.kernels (the presets pd, pid, p-pi, smc, fuzzy, "
+                "pd-lqg-ltr, pd-hinf, with or without their reference model, and open-loop thrust; not the "
+                "constrained MPC, whose QP runs in Python): run this one with rovlab.sim.simulate")
         kinds.add(c.output_kind)
-        codes.add(int(c.kernel()[0]))
+        codes.add(int(kern[0]))
     if len(kinds) > 1 or len(codes) > 1:
         raise InputError(f"simulate_batch: the controllers run different laws ({sorted(codes)}, outputs "
                          f"{sorted(kinds)}); a batch runs one law with per-vehicle parameters")
@@ -325,14 +337,21 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
                                  "clip_allocator is the same allocation for a single run)")
             tpinv.append(np.asarray(alloc.pseudo_inverse, float))
         c.reset()
-        cd, mem, cpar = c.kernel()
+        cd, mem, cpar = kernel_of(c)
         mem, cpar = np.array(mem, float), np.ascontiguousarray(cpar, dtype=float)
         _check_kernel(c, int(cd), mem, cpar, v, nuc)
         code = int(cd)
         mems.append(mem)
         cpars.append(cpar)
     if len({m.size for m in mems}) > 1 or len({p.size for p in cpars}) > 1:
-        raise InputError("simulate_batch: the controllers' compiled laws differ in size")
+        from rovlab.control.kernels import KERNEL_CODES, REFERENCE
+
+        if code % REFERENCE != KERNEL_CODES["channels"]:
+            raise InputError("simulate_batch: the controllers' compiled laws differ in size")
+        # a channel program says its sizes in its header: designs of different orders (an
+        # H-infinity controller reduced by its Hankel singular values) share a batch padded
+        mems = [np.pad(m, (0, max(x.size for x in mems) - m.size)) for m in mems]
+        cpars = [np.pad(p, (0, max(x.size for x in cpars) - p.size)) for p in cpars]
 
     L = _lanes_for(B, lanes)
     P = batch_params(params, L)
@@ -558,3 +577,164 @@ class BatchResult:
                 "record_interval": float(self.dataset.attrs["record_interval"]),
                 "scenario_json": json.dumps(sc.to_dict(), sort_keys=True)}
         return SimResult(time=ds["time"].values, groups=groups, provenance=prov, events=tuple(events))
+
+
+# ------------------------------------------------------------------ stepping from outside
+@njit(cache=True, parallel=True)
+def _advance(X, P, SC, U, TPINV, tau_in, s, nsub, h, cdt, bounds, STATUS, NSAT):
+    """One controller sample of every chunk with the commands ``U`` (C, m, L) held: thrust
+    demands, or generalised forces mapped by the pseudo-inverse when ``tau_in``."""
+    C, nx, L = X.shape
+    n = P.T.shape[2]
+    for c in prange(C):
+        p = chunk(P, c)
+        x = X[c]
+        K = np.empty((4, nx, L))
+        xt = np.empty((nx, L))
+        xn = np.empty((nx, L))
+        w = np.empty((RHS_ROWS + 3 * n, L))
+        REF = np.empty((12, L))
+        D = np.empty((D_SIZE, L))
+        CMD = np.empty((n, L))
+        _scenario_rows(SC[c], s * cdt, REF, D)
+        u = U[c]
+        for i in range(n):
+            for b in range(L):
+                if tau_in:
+                    acc = 0.0
+                    for k in range(6):
+                        acc += TPINV[c, i, k, b] * u[k, b]
+                    CMD[i, b] = acc
+                else:
+                    CMD[i, b] = u[i, b]
+        for b in range(L):
+            for i in range(n):
+                if CMD[i, b] > p.f_max[i, b] or CMD[i, b] < p.f_min[i, b]:
+                    NSAT[c, b] += 1
+        for sub in range(nsub):
+            batch_rk4(x, CMD, D, p, h, K, xt, w, xn)
+            k = s * nsub + sub + 1
+            for b in range(L):
+                if STATUS[c, b] == 0:
+                    for i in range(nx):
+                        v = xn[i, b]
+                        if not np.isfinite(v) or (i < 12 and abs(v) > bounds[i]):
+                            STATUS[c, b] = k * 1000 + i + 1
+                            break
+            for i in range(nx):
+                for b in range(L):
+                    x[i, b] = xn[i, b]
+
+
+class BatchPlant:
+    """B vehicles advanced one controller sample at a time by commands from outside.
+
+    The open plant of `simulate_batch` for a caller that computes the commands itself (a policy
+    being trained, `rovlab.gym`): each `step` holds the commands over one ``controller_dt`` and
+    integrates ``substeps`` RK4 steps of every vehicle, in parallel chunks, with the same model,
+    saturation and disturbances (current, tether drift, external wrench of each vehicle's
+    scenario) as `simulate_batch`.  Measurement noise and references are the caller's.
+
+    Parameters
+    ----------
+    vehicles : sequence of B vehicles (one thruster model and count)
+    scenarios : Scenario or sequence of B (one time grid); their disturbances act
+    command : "thrust" (n demands per vehicle, N) or "tau" (6 generalised forces, N and N m,
+        allocated by each vehicle's pseudo-inverse and saturated at the thrusters)
+    lanes : vehicles per chunk (default as `simulate_batch`)
+    """
+
+    def __init__(self, vehicles, scenarios, *, command: str = "thrust", lanes: int | None = None):
+        vehicles = list(vehicles)
+        B = len(vehicles)
+        if B < 1:
+            raise InputError("BatchPlant: no vehicles")
+        scenarios = _as_list(scenarios, B, "scenarios")
+        if command not in ("thrust", "tau"):
+            raise InputError(f"BatchPlant: command = {command!r}; choose 'thrust' or 'tau'")
+        _check_batch(vehicles, [_NoLaw()] * B, scenarios)
+        for k, v in enumerate(vehicles):
+            try:
+                check_step(v, scenarios[0].dt)
+            except InputError as exc:
+                raise InputError(f"BatchPlant: vehicle {k}: {exc}") from None
+        self.vehicles, self.scenarios = tuple(vehicles), tuple(scenarios)
+        self.B, self.command = B, command
+        self.n_states, self.n_thrusters = vehicles[0].n_states, vehicles[0].n_thrusters
+        self.n_commands = 6 if command == "tau" else self.n_thrusters
+        self.L = _lanes_for(B, lanes)
+        params = [v.params if sc.tether else v.params._replace(tether_on=0) for v, sc in zip(vehicles, scenarios)]
+        self._P = batch_params(params, self.L)
+        self._C = self._P.M.shape[0]
+        self._idx = np.minimum(np.arange(self._C * self.L), B - 1)
+        self._TPINV = (self._lanes([clip_allocator(v).pseudo_inverse for v in vehicles]) if command == "tau"
+                       else np.zeros((self._C, 1, 1, self.L)))
+        x0 = [sc.initial_state(self.n_states) for sc in scenarios]
+        self._SC = self._lanes([_scenario_table(sc, x) for sc, x in zip(scenarios, x0)])
+        sc0 = scenarios[0]
+        self.dt, self.controller_dt, self.substeps = sc0.dt, sc0.controller_dt, sc0.substeps
+        self.f_min = np.stack([v.allocation.f_min for v in vehicles])
+        self.f_max = np.stack([v.allocation.f_max for v in vehicles])
+        self.reset(np.stack(x0))
+
+    def _lanes(self, rows):
+        a = np.stack([np.asarray(rows[i], float) for i in self._idx])
+        return np.ascontiguousarray(np.moveaxis(a.reshape((self._C, self.L) + a.shape[1:]), 1, -1))
+
+    def _to_lanes(self, A):
+        """(B, k) -> (C, k, L), the padded lanes repeating the last vehicle."""
+        A = np.asarray(A, float)
+        full = A[self._idx] if A.shape[0] != self._C * self.L else A
+        return np.ascontiguousarray(full.reshape(self._C, self.L, -1).transpose(0, 2, 1))
+
+    def reset(self, x0, mask=None) -> None:
+        """Set the state of every vehicle (x0 (B, nx)), or of those where ``mask`` (B,) is True;
+        their sample clock and divergence flags start again."""
+        x0 = np.asarray(x0, float)
+        if x0.shape != (self.B, self.n_states):
+            raise InputError(f"BatchPlant.reset: x0 of shape {x0.shape}; needs ({self.B}, {self.n_states})")
+        if mask is None or not hasattr(self, "_X"):
+            self._X = self._to_lanes(x0)
+            self._status = np.zeros((self._C, self.L), np.int64)
+            self._nsat = np.zeros((self._C, self.L), np.int64)
+            self.samples = np.zeros(self.B, np.int64)
+            return
+        mask = np.asarray(mask, bool)
+        lanes = np.flatnonzero(mask)
+        c, b = np.divmod(lanes, self.L)
+        self._X[c, :, b] = x0[lanes]
+        self._status[c, b] = 0
+        self.samples[lanes] = 0
+
+    @property
+    def states(self) -> np.ndarray:
+        """(B, nx) the vehicles' states now (a copy)."""
+        return self._X.transpose(0, 2, 1).reshape(self._C * self.L, self.n_states)[:self.B].copy()
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """(B,) True where a vehicle left the physical bounds or became non-finite."""
+        return self._status.reshape(-1)[:self.B] != 0
+
+    def step(self, commands) -> np.ndarray:
+        """Hold ``commands`` (B, n_commands) over one controller sample; returns the states.
+
+        The disturbances follow one clock for the batch (the samples since the last full
+        `reset`): a vehicle reset alone meets the current and drift of the batch's time."""
+        U = np.asarray(commands, float)
+        if U.shape != (self.B, self.n_commands):
+            raise InputError(f"BatchPlant.step: commands of shape {U.shape}; needs ({self.B}, {self.n_commands})")
+        s = int(self.samples.max()) if self.B else 0
+        _advance(self._X, self._P, self._SC, self._to_lanes(U), self._TPINV, self.command == "tau", s,
+                 self.substeps, self.dt, self.controller_dt, BOUNDS, self._status, self._nsat)
+        self.samples += 1
+        return self.states
+
+
+class _NoLaw:
+    """Stands for the controller in `_check_batch` (the commands come from outside)."""
+
+    output_kind = "thrust"
+
+    def kernel(self):
+        return 0, np.zeros(1), np.zeros(1)

@@ -156,10 +156,12 @@ def infeasible_steps(controller) -> int:
 
 
 #: sizes of the parameter vector each compiled law needs (`rovlab.control.kernels.KERNEL_CODES`):
-#: a callable of the vehicle, so that a wrong-sized vector is refused before the loop runs
-#: (the compiled law reads its parameters without bounds checks)
-_KERNEL_PARAMS = {0: lambda v: v.n_thrusters, 1: lambda v: 32}  # open loop; PD(+I), rovlab.control.pd
-_KERNEL_MEMORY = {0: 1, 1: 6}
+#: a callable of the vehicle and the parameters (a channel program says its sizes in its header),
+#: so that a wrong-sized vector is refused before the loop runs (the compiled law reads its
+#: parameters without bounds checks)
+_KERNEL_PARAMS = {0: lambda v, p: v.n_thrusters, 1: lambda v, p: 32,
+                  2: lambda v, p: 12 + int(p[10]) if p.size >= 12 else 12}
+_KERNEL_MEMORY = {0: lambda p: 1, 1: lambda p: 6, 2: lambda p: int(p[11]) if p.size >= 12 else 0}
 
 
 def _check_kernel(controller, code, mem, cpar, vehicle, nuc) -> None:
@@ -171,17 +173,21 @@ def _check_kernel(controller, code, mem, cpar, vehicle, nuc) -> None:
         raise InputError(f"controller {name!r}: kernel code {code!r} is not one of {sorted(KERNEL_CODES.values())} "
                          f"(+ {REFERENCE} with a reference model)")
     extra_par, extra_mem = (REF_PARAMS, REF_MEMORY) if code >= REFERENCE else (0, 0)
-    need = _KERNEL_PARAMS[law](vehicle) + extra_par
+    own = cpar[extra_par:]
+    need = _KERNEL_PARAMS[law](vehicle, own) + extra_par
     if cpar.ndim != 1 or cpar.size != need or np.isnan(cpar).any():
         raise InputError(f"controller {name!r}: its compiled law needs {need} finite parameters for "
                          f"{vehicle.name} ({vehicle.n_thrusters} thrusters), got an array of shape {cpar.shape}"
                          + (" with NaN" if cpar.size == need else ""))
-    need_mem = _KERNEL_MEMORY[law] + extra_mem
+    need_mem = _KERNEL_MEMORY[law](own) + extra_mem
     if mem.ndim != 1 or mem.size < need_mem:
         raise InputError(f"controller {name!r}: its compiled law needs a memory of at least {need_mem} "
                          f"values, got an array of shape {mem.shape}")
     if law == 0 and nuc != vehicle.n_thrusters:
         raise InputError(f"controller {name!r}: thrust output for {vehicle.n_thrusters} thrusters expected")
+    if law == 2 and int(own[2]) != (nuc if own[1] > 0.5 else int(own[0])):
+        raise InputError(f"controller {name!r}: its compiled law gives {int(own[2])} outputs, the vehicle "
+                         f"needs {nuc}")
 
 
 def _record_every(value) -> int:
@@ -456,9 +462,15 @@ def simulate(vehicle: Vehicle, controller, scenario: Scenario, *,
     if compiled and qp_alloc:
         raise InputError("simulate: compiled=True is not possible with the 'qp' allocation (daqp runs in "
                          "Python); use an allocator with method='clip'")
-    use_kernel = (hasattr(controller, "kernel") and not qp_alloc) if compiled is None else compiled
+    from rovlab.control.kernels import kernel_of
+
+    kern = kernel_of(controller)
+    if compiled and kern is None:
+        raise InputError(f"simulate: compiled=True but controller {getattr(controller, 'name', '?')!r} has no "
+                         "compiled law (rovlab.control.kernels)")
+    use_kernel = (kern is not None and not qp_alloc) if compiled is None else compiled
     if use_kernel:
-        code, mem, cpar = controller.kernel()
+        code, mem, cpar = kern
         mem = np.array(mem, float)
         cpar = np.ascontiguousarray(cpar, dtype=float)
         _check_kernel(controller, int(code), mem, cpar, vehicle, nuc)
