@@ -164,3 +164,16 @@ def test_every_compiled_preset_batched_equals_single(name):
     python = simulate(vs[1], cs[1], scs[1], compiled=False)
     assert python.provenance["compiled_loop"] == 0
     _assert_same(python, br.result(1), 1e-9)
+
+
+def test_a_batch_may_mix_laws():
+    """Paper 001's three Table 2 controllers (PD, PD-LQG/LTR, PD-H-infinity: a pose law and two
+    cascades with LTI inner loops of different orders) in one batch, each lane its own law."""
+    rng = np.random.default_rng(5)
+    v = Vehicle.from_file()
+    names = ["pd", "pd-lqg-ltr", "pd-hinf", "pid"]
+    cs = [design_controller(v, n).controller for n in names]
+    scs = [_scenario(rng, k, False, duration=3.0) for k in range(len(names))]
+    br = simulate_batch([v] * len(names), cs, scs)
+    for k in range(len(names)):
+        _assert_same(simulate(v, cs[k], scs[k]), br.result(k), 1e-12)

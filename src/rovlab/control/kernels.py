@@ -8,8 +8,8 @@ whose signature holds a dispatcher type, so that design recompiled the whole loo
 every new process.
 
 `controller_batch_step` runs the same laws for a batch of vehicles (`rovlab.sim.batch`): each
-lane's columns go through the scalar law, so a vehicle in a batch is controlled bit for bit as it
-is alone.
+lane's columns go through the scalar law (each lane its own: a batch may mix laws), so a vehicle
+in a batch is controlled bit for bit as it is alone.
 """
 
 from __future__ import annotations
@@ -153,9 +153,10 @@ def controller_kernel_step(code, t, y, ref, mem, cpar, out):
 
 
 @njit(cache=True)
-def controller_batch_step(code, t, Y, REF, MEM, CPAR, OUT, col):
-    """`controller_kernel_step` for every lane: Y, REF (12, L), MEM (nm, L), CPAR (np, L), OUT
-    (nu, L); ``col`` is scratch of at least 24 + nm + np + nu floats."""
+def controller_batch_step(codes, t, Y, REF, MEM, CPAR, OUT, col):
+    """`controller_kernel_step` for every lane, lane b running law ``codes[b]``: Y, REF (12, L),
+    MEM (nm, L), CPAR (np, L), OUT (nu, L); ``col`` is scratch of at least 24 + nm + np + nu
+    floats."""
     L = Y.shape[1]
     nm, npar, nu = MEM.shape[0], CPAR.shape[0], OUT.shape[0]
     y = col[0:12]
@@ -171,7 +172,7 @@ def controller_batch_step(code, t, Y, REF, MEM, CPAR, OUT, col):
             m[i] = MEM[i, b]
         for i in range(npar):
             p[i] = CPAR[i, b]
-        controller_kernel_step(code, t, y, r, m, p, o)
+        controller_kernel_step(codes[b], t, y, r, m, p, o)
         for i in range(nm):
             MEM[i, b] = m[i]
         for i in range(nu):

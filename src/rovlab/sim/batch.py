@@ -83,7 +83,7 @@ def _scenario_rows(SC, ts, REF, D):
 
 
 @njit(cache=True, parallel=True)
-def _run_block(X, P, SC, code, MEM, CPAR, TPINV, tau_out, NOISE, s0, m, nsub, h, cdt, bounds,
+def _run_block(X, P, SC, CODES, MEM, CPAR, TPINV, TAU, NOISE, s0, m, nsub, h, cdt, bounds,
                rec_steps, j0, rec_samples, q0, XR, CMDR, UCR, REFR, DISR, NSAT, FIRST_SAT, STATUS):
     """Samples s0 .. s0 + m - 1 of every chunk (in parallel over chunks).
 
@@ -91,7 +91,7 @@ def _run_block(X, P, SC, code, MEM, CPAR, TPINV, tau_out, NOISE, s0, m, nsub, h,
     recorded steps ``rec_steps[j0:]`` and samples ``rec_samples[q0:]`` that fall in the block."""
     C, nx, L = X.shape
     n = P.T.shape[2]
-    nuc = TPINV.shape[2] if tau_out else n
+    nuc = UCR.shape[2]
     has_noise = NOISE.shape[1] > 1
     nrec, nrs = rec_steps.shape[0], rec_samples.shape[0]
     for c in prange(C):
@@ -115,17 +115,15 @@ def _run_block(X, P, SC, code, MEM, CPAR, TPINV, tau_out, NOISE, s0, m, nsub, h,
             for i in range(12):
                 for b in range(L):
                     Y[i, b] = x[i, b] + (NOISE[c, s, i, b] if has_noise else 0.0)
-            controller_batch_step(code, (s0 + s) * nsub * h, Y, REF, mem, cpar, UC, col)
-            if tau_out:
-                for i in range(n):
-                    for b in range(L):
+            controller_batch_step(CODES[c], (s0 + s) * nsub * h, Y, REF, mem, cpar, UC, col)
+            for i in range(n):
+                for b in range(L):
+                    if TAU[c, b]:
                         acc = 0.0
                         for k in range(6):
                             acc += TPINV[c, i, k, b] * UC[k, b]
                         CMD[i, b] = acc
-            else:
-                for i in range(n):
-                    for b in range(L):
+                    else:
                         CMD[i, b] = UC[i, b]
             for b in range(L):
                 sat = False
@@ -223,8 +221,6 @@ def _check_batch(vehicles, controllers, scenarios):
         if sc.tether and vehicles[k].params.tether_on == 0:
             raise InputError(f"simulate_batch: scenario {k} has the tether on but vehicle {k} "
                              f"({vehicles[k].name}) has no tether fit: use rovlab.sim.tether.with_tether(vehicle)")
-    kinds = set()
-    codes = set()
     from rovlab.control.kernels import kernel_of
 
     for k, c in enumerate(controllers):
@@ -235,11 +231,6 @@ def _check_batch(vehicles, controllers, scenarios):
                 "a batch runs the compiled laws of rovlab.control.kernels (the presets pd, pid, p-pi, smc, fuzzy, "
                 "pd-lqg-ltr, pd-hinf, with or without their reference model, and open-loop thrust; not the "
                 "constrained MPC, whose QP runs in Python): run this one with rovlab.sim.simulate")
-        kinds.add(c.output_kind)
-        codes.add(int(kern[0]))
-    if len(kinds) > 1 or len(codes) > 1:
-        raise InputError(f"simulate_batch: the controllers run different laws ({sorted(codes)}, outputs "
-                         f"{sorted(kinds)}); a batch runs one law with per-vehicle parameters")
 
 
 def clip_allocator(vehicle):
@@ -320,15 +311,16 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
             except InputError as exc:
                 raise InputError(f"simulate_batch: vehicle {k}: {exc}") from None
 
-    tau_out = controllers[0].output_kind == "tau_c"
-    if controllers[0].output_kind not in ("tau_c", "thrust"):
-        raise InputError(f"simulate_batch: output_kind {controllers[0].output_kind!r}; must be 'tau_c' or 'thrust'")
-    nuc = 6 if tau_out else n
-    params, tpinv, mems, cpars = [], [], [], []
-    code = None
+    for k, c in enumerate(controllers):
+        if c.output_kind not in ("tau_c", "thrust"):
+            raise InputError(f"simulate_batch: controller {k}: output_kind {c.output_kind!r}; must be 'tau_c' or "
+                             "'thrust'")
+    tau_lane = [c.output_kind == "tau_c" for c in controllers]
+    nuc = max(6 if t else n for t in tau_lane)
+    params, tpinv, mems, cpars, codes = [], [], [], [], []
     for k, (v, c, sc) in enumerate(zip(vehicles, controllers, scenarios)):
         params.append(v.params if sc.tether else v.params._replace(tether_on=0))
-        if tau_out:
+        if tau_lane[k]:
             alloc = clip_allocator(v) if allocation == "clip" else v.allocator
             if alloc.method == "qp":
                 raise InputError(f"simulate_batch: vehicle {k} ({v.name}) allocates by bounded least squares "
@@ -336,20 +328,19 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
                                  "the pseudo-inverse and saturation: pass allocation='clip' (rovlab.sim.batch."
                                  "clip_allocator is the same allocation for a single run)")
             tpinv.append(np.asarray(alloc.pseudo_inverse, float))
+        else:
+            tpinv.append(np.zeros((n, 6)))
         c.reset()
         cd, mem, cpar = kernel_of(c)
         mem, cpar = np.array(mem, float), np.ascontiguousarray(cpar, dtype=float)
-        _check_kernel(c, int(cd), mem, cpar, v, nuc)
-        code = int(cd)
+        _check_kernel(c, int(cd), mem, cpar, v, 6 if tau_lane[k] else n)
+        codes.append(int(cd))
         mems.append(mem)
         cpars.append(cpar)
     if len({m.size for m in mems}) > 1 or len({p.size for p in cpars}) > 1:
-        from rovlab.control.kernels import KERNEL_CODES, REFERENCE
-
-        if code % REFERENCE != KERNEL_CODES["channels"]:
-            raise InputError("simulate_batch: the controllers' compiled laws differ in size")
-        # a channel program says its sizes in its header: designs of different orders (an
-        # H-infinity controller reduced by its Hankel singular values) share a batch padded
+        # every compiled law reads only its own part of the parameters and memory: laws of
+        # different sizes (an H-infinity controller reduced to another order, a PD beside a
+        # cascade) share a batch padded
         mems = [np.pad(m, (0, max(x.size for x in mems) - m.size)) for m in mems]
         cpars = [np.pad(p, (0, max(x.size for x in cpars) - p.size)) for p in cpars]
 
@@ -363,7 +354,9 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
         return np.ascontiguousarray(np.moveaxis(a.reshape((C, L) + a.shape[1:]), 1, -1))
 
     MEM, CPAR = lanes_of(mems), lanes_of(cpars)
-    TPINV = lanes_of(tpinv) if tau_out else np.zeros((C, 1, 1, L))
+    CODES = np.ascontiguousarray(np.array([codes[i] for i in idx], np.int64).reshape(C, L))
+    TPINV = lanes_of(tpinv)
+    TAU = np.ascontiguousarray(np.array([tau_lane[i] for i in idx]).reshape(C, L))
     X0s = [sc.initial_state(nx) for sc in scenarios]
     X = lanes_of(X0s)
     SC = lanes_of([_scenario_table(sc, x0) for sc, x0 in zip(scenarios, X0s)])
@@ -399,7 +392,7 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
                 NOISE[c_, :, :, b_] = NOISE[(B - 1) // L, :, :, (B - 1) % L]
         else:
             NOISE = np.zeros((C, 1, 12, L))
-        _run_block(X, P, SC, code, MEM, CPAR, TPINV, tau_out, NOISE, a, m, nsub, h, cdt, BOUNDS, rec, j0,
+        _run_block(X, P, SC, CODES, MEM, CPAR, TPINV, TAU, NOISE, a, m, nsub, h, cdt, BOUNDS, rec, j0,
                    rec_samples, q0, XR, CMDR, UCR, REFR, DISR, NSAT, FIRST, STATUS)
         k_hi = (a + m) * nsub
         j0 = int(np.searchsorted(rec, k_hi, side="right"))
@@ -407,7 +400,7 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
         if progress:
             progress((a + m) / ns)
     return _assemble(vehicles, controllers, scenarios, rec, rec_samples, XR, CMDR, UCR, REFR, DISR, NSAT, FIRST,
-                     STATUS, B, L, tau_out, k_rec)
+                     STATUS, B, L, tau_lane, k_rec)
 
 
 def _scenario_table(sc: Scenario, x0: np.ndarray) -> np.ndarray:
@@ -433,7 +426,7 @@ def _unlane(A, B):
 
 
 def _assemble(vehicles, controllers, scenarios, rec, rec_samples, XR, CMDR, UCR, REFR, DISR, NSAT, FIRST, STATUS,
-              B, L, tau_out, k_rec) -> "BatchResult":
+              B, L, tau_lane, k_rec) -> "BatchResult":
     import xarray as xr
 
     sc0 = scenarios[0]
@@ -491,8 +484,10 @@ def _assemble(vehicles, controllers, scenarios, rec, rec_samples, XR, CMDR, UCR,
     }
     if tether_any:
         groups["tether"] = (W, tuple(f"{s}_tether" for s in TAU_NAMES), TAU_UNITS)
-    if tau_out:
-        groups["tau_c"] = (UC, tuple(f"tau_c{i + 1}" for i in range(6)), TAU_UNITS)
+    if any(tau_lane):
+        # the thrust-commanding lanes of a mixed batch have no tau_c (NaN)
+        UCt = np.where(np.asarray(tau_lane)[:, None, None], UC[:, :, :6], np.nan)
+        groups["tau_c"] = (UCt, tuple(f"tau_c{i + 1}" for i in range(6)), TAU_UNITS)
     coords = {"vehicle": ("vehicle", np.arange(B)),
               "time": ("time", time, {"units": "s", "long_name": "time"}),
               "vehicle_name": ("vehicle", np.array([v.name for v in vehicles], dtype=str)),
@@ -554,13 +549,19 @@ class BatchResult:
         if isinstance(b, bool) or not isinstance(b, (int, np.integer)) or not 0 <= b < self.n_vehicles:
             raise InputError(f"BatchResult.result: vehicle index {b!r} outside 0 .. {self.n_vehicles - 1}")
         ds = self.dataset.isel(vehicle=int(b))
-        groups = {}
-        for g in json.loads(json.dumps([k for k in ds.data_vars if ds[k].ndim == 2])):
-            dim = f"{g}_signal"
-            groups[g] = SignalGroup(g, ds[g].values, tuple(str(s) for s in ds[dim].values),
-                                    tuple(str(s) for s in ds[f"{g}_units"].values))
+        skip = set()
         if not self.scenarios[b].tether:
-            groups.pop("tether", None)
+            skip.add("tether")
+        if self.controllers[b].output_kind != "tau_c":
+            skip.add("tau_c")
+        # a diverged vehicle: its record up to the divergence (a SimResult holds finite numbers)
+        keep = np.isfinite(ds["state"].values).all(axis=1)
+        rows = slice(None) if keep.all() else slice(0, int(np.argmin(keep)))
+        groups = {}
+        for g in [k for k in ds.data_vars if ds[k].ndim == 2 and k not in skip]:
+            dim = f"{g}_signal"
+            groups[g] = SignalGroup(g, ds[g].values[rows], tuple(str(s) for s in ds[dim].values),
+                                    tuple(str(s) for s in ds[f"{g}_units"].values))
         v, sc = self.vehicles[b], self.scenarios[b]
         nsat = int(ds["saturated_samples"])
         events = []
@@ -576,7 +577,10 @@ class BatchResult:
                 "record_every": int(self.dataset.attrs["record_every"]),
                 "record_interval": float(self.dataset.attrs["record_interval"]),
                 "scenario_json": json.dumps(sc.to_dict(), sort_keys=True)}
-        return SimResult(time=ds["time"].values, groups=groups, provenance=prov, events=tuple(events))
+        if np.isfinite(float(ds["diverged_time"])):
+            events.append(f"diverged at t = {float(ds['diverged_time']):.4g} s ({ds['diverged_signal'].item()}); "
+                          "the record stops there")
+        return SimResult(time=ds["time"].values[rows], groups=groups, provenance=prov, events=tuple(events))
 
 
 # ------------------------------------------------------------------ stepping from outside
