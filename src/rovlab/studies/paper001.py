@@ -600,6 +600,92 @@ def table2_reading(vehicle, reading: str = "feasible", *, duration: float = 100.
     return out
 
 
+#: the parametric-uncertainty campaign around Table 2's reading: added-mass and damping factors
+#: drawn uniformly in these ranges (Table 2's own reading, 1.2 and 0.8, at their centres)
+TABLE2_CAMPAIGN = {"added_mass": (1.0, 1.4), "damping": (0.6, 1.0)}
+
+
+def table2_uncertainty(vehicle, reading: str = "feasible", *, n: int = 64, duration: float = 100.0,
+                       seed: int = 0, ranges: dict | None = None) -> dict:
+    """Table 2's run under parametric uncertainty: ``n`` draws of the added-mass and damping
+    factors (`TABLE2_CAMPAIGN`), the three controllers designed on the nominal vehicle of the
+    reading and simulated on every drawn one, all 3 n runs in one batch
+    (`rovlab.sim.batch.simulate_batch`), each with its own noise seed.
+
+    Returns
+    -------
+    dict : ``draws`` (the factors), ``spread`` {label: norm of the x, y, z spreads per draw},
+        ``quantiles`` {label: {q05, q50, q95}}, ``first`` {label: share of the draws in which it has
+        the smallest spread}, ``worst`` {label: the largest spread with its draw}, ``failed``
+        {label: draws that diverged or did not hold (`performance_metrics` stable = False)},
+        ``seconds`` (the batch's wall time).
+    """
+    import time as _time
+
+    from rovlab.errors import InputError
+    from rovlab.metrics.performance import performance_metrics
+    from rovlab.presets import design_controller
+    from rovlab.sim.batch import simulate_batch
+    from rovlab.sim.scenario import Scenario
+    from rovlab.sim.tether import with_tether
+
+    readings = table2_readings(vehicle)
+    if reading not in readings or not readings[reading]["simulated"]:
+        raise InputError(f"Table 2 reading {reading!r}: not a simulated reading of this vehicle")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 2:
+        raise InputError(f"table2_uncertainty: n = {n!r}; needs a whole number of draws >= 2")
+    rd = readings[reading]
+    v = vehicle.with_fields(rd["changes"]) if rd["changes"] else vehicle
+    has_tether = v.spec.tether is not None
+    base = with_tether(v) if has_tether else v
+    ranges = dict(TABLE2_CAMPAIGN if ranges is None else ranges)
+    rng = np.random.default_rng(seed)
+    draws = {k: rng.uniform(lo, hi, n) for k, (lo, hi) in ranges.items()}
+    plants = [base.perturbed(**{k: float(draws[k][i]) for k in draws}) for i in range(n)]
+    labels = list(TABLE2_CONTROLLERS)
+    ctrl = {lab: design_controller(v, name, params=study_parameters(v, name, PAPER001_OMEGA0), dt=0.01).controller
+            for lab, name in TABLE2_CONTROLLERS.items()}
+    vehicles, controllers, scenarios = [], [], []
+    for lab in labels:
+        for i in range(n):
+            vehicles.append(plants[i])
+            controllers.append(ctrl[lab])
+            scenarios.append(Scenario(duration=duration, eta_ref=TABLE2_SETPOINT,
+                                      x0=tuple(np.r_[np.zeros(6), TABLE2_SETPOINT]), tether=has_tether,
+                                      boat_drift=TABLE2_DRIFT, drift_time=20.0, noise_std=TABLE2_NOISE,
+                                      seed=seed + 1 + i, name=f"paper001-table2-{reading}-draw{i}"))
+    t0 = _time.perf_counter()
+    # a controller object is shared by the lanes: the batch copies its memory per lane
+    br = simulate_batch(vehicles, controllers, scenarios, record_every=10)
+    seconds = _time.perf_counter() - t0
+    spread = {lab: [] for lab in labels}
+    diverged, unsettled, why = ({lab: [] for lab in labels} for _ in range(3))
+    for j, lab in enumerate(labels):
+        for i in range(n):
+            b = j * n + i
+            if br.diverged[b]:
+                spread[lab].append(float("nan"))
+                diverged[lab].append(i)
+                continue
+            m = performance_metrics(br.result(b), vehicles[b])
+            spread[lab].append(float(np.linalg.norm([m["std_pose"][a] for a in "xyz"])))
+            if not m["stable"]:
+                unsettled[lab].append(i)
+                why[lab].append(m["verdict"]["summary"])
+    S = np.array([spread[lab] for lab in labels])                       # (3, n)
+    best = np.nanargmin(np.where(np.isnan(S), np.inf, S), axis=0)
+    out = {"draws": {k: d.tolist() for k, d in draws.items()}, "ranges": ranges, "n": n, "duration": duration,
+           "record_interval": 0.1, "spread": spread, "seconds": seconds,
+           "quantiles": {lab: {f"q{int(100 * q):02d}": float(np.nanquantile(S[j], q)) for q in (0.05, 0.5, 0.95)}
+                         for j, lab in enumerate(labels)},
+           "first": {lab: float(np.mean(best == j)) for j, lab in enumerate(labels)},
+           "worst": {lab: {"spread": float(np.nanmax(S[j])), **{k: float(draws[k][int(np.nanargmax(S[j]))])
+                                                             for k in draws}} for j, lab in enumerate(labels)},
+           "diverged": diverged, "divergence_rate": {lab: len(diverged[lab]) / n for lab in labels},
+           "not_settled": unsettled, "not_settled_why": {lab: (why[lab][0] if why[lab] else "") for lab in labels}}
+    return out
+
+
 def table2(ctx: StudyContext) -> StageOutput:
     """PD-H-infinity vs PD-LQG/LTR vs PD under tether drift and model error (Fig. 17, Table 2),
     on the feasible reading of the unstated values and, beside it, the literal one
@@ -646,10 +732,12 @@ def table2(ctx: StudyContext) -> StageOutput:
             table[k] = {"simulated": False, "assumed": {f: rd[f] for f in ("changes", "pull_z", "capacity", "share",
                                                                             "why")}}
     table["reported"] = shown
+    camp = table2_uncertainty(v, shown, n=16 if ctx.quick else 64, duration=duration, seed=ctx.seed)
+    _uncertainty_figure(ctx, camp, res, shown, out)
     if ctx.paper_vehicle:
         table["paper"] = PAPER_TABLE2
         table["paper_ranking"] = sorted(PAPER_TABLE2, key=lambda k: np.linalg.norm([PAPER_TABLE2[k][n] for n in "xyz"]))
-    out.results = {"table2": table, "table2_run": {
+    out.results = {"table2": table, "table2_uncertainty": camp, "table2_run": {
         "setpoint": list(TABLE2_SETPOINT), "start": "at the set point", "duration": duration,
         "boat_drift": list(TABLE2_DRIFT), "drift_time": 20.0, "tether": has_tether,
         "uncertainty": dict(TABLE2_UNCERTAINTY), "noise_std": list(TABLE2_NOISE)}}
@@ -658,6 +746,15 @@ def table2(ctx: StudyContext) -> StageOutput:
                               **({f"paper_{n}": PAPER_TABLE2[c][n] for n in ETA_NAMES} if ctx.paper_vehicle else {})}
                              for k, x in runs.items() for c in x["std_pose"]]}
     lit = runs.get("literal")
+    first = max(camp["first"], key=camp["first"].get)
+    order = " < ".join(sorted(camp["quantiles"], key=lambda k: camp["quantiles"][k]["q50"]))
+    out.comparisons.append(comparison_row(
+        f"ranking under parametric uncertainty ({camp['n']} draws)", None,
+        f"{first} smallest in {100 * camp['first'][first]:.0f} % of the draws; medians {order}",
+        f"added mass x U{tuple(camp['ranges']['added_mass'])}, damping x U{tuple(camp['ranges']['damping'])} (Table 2's "
+        f"reading at the centre), the {shown} reading, one batch of {3 * camp['n']} runs on the batched simulator "
+        f"({camp['seconds']:.1f} s); diverged: "
+        + ", ".join(f"{k} {100 * r:.0f} %" for k, r in camp["divergence_rate"].items())))
     zr, zp = roll_pitch_damping_ratios(v)
     sat = {k: ", ".join(f"{c} {100 * f:.0f} %" for c, f in x["saturated_fraction"].items()) for k, x in runs.items()}
     if has_tether:
@@ -760,6 +857,29 @@ def table2(ctx: StudyContext) -> StageOutput:
         f"The table is the {shown} reading ({res['assumed']['why']}): saturated samples {sat[shown]}, ranking "
         f"{order_ours[shown]}." + drift_txt + lit_txt + signs)
     return out
+
+
+def _uncertainty_figure(ctx, camp, res, shown, out) -> None:
+    """The spread of each controller over the campaign's draws, Table 2's own reading marked."""
+    from rovlab.plot._figure import subplots
+
+    fig, ax = subplots(1, 1, figsize=(6.4, 3.6))
+    labels = list(camp["spread"])
+    data = [np.asarray(camp["spread"][k], float) for k in labels]
+    ax.boxplot([d[np.isfinite(d)] for d in data], showfliers=True)
+    ax.set_xticks(range(1, len(labels) + 1), labels)
+    for j, k in enumerate(labels):
+        own = float(np.linalg.norm([res["std_pose"][k][a] for a in "xyz"]))
+        ax.plot(j + 1, own, "r*", ms=9, label="Table 2 reading" if j == 0 else None)
+    ax.set_yscale("log")
+    ax.set_ylabel("norm of the x, y, z spreads (m)")
+    ax.set_title(f"Table 2 under parametric uncertainty: {camp['n']} draws of the added mass and damping "
+                 f"({shown} reading)", fontsize=8)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    stage_figure(ctx, fig, "table2_parametric_uncertainty", "Table 2's spreads over draws of the added mass and "
+                 "damping (batched simulator), the table's own reading marked", out)
 
 
 def _spread_ratio(std_pose) -> float:
