@@ -177,3 +177,33 @@ def test_a_batch_may_mix_laws():
     br = simulate_batch([v] * len(names), cs, scs)
     for k in range(len(names)):
         _assert_same(simulate(v, cs[k], scs[k]), br.result(k), 1e-12)
+
+
+def test_batch_metrics_equal_each_vehicles_metrics():
+    """`batch_performance_metrics` over a batch equals `performance_metrics` of each vehicle's
+    SimResult (the numbers and the stable verdict), the diverged vehicle NaN and not stable."""
+    from rovlab.metrics.performance import batch_performance_metrics, performance_metrics
+
+    rng = np.random.default_rng(11)
+    base = Vehicle.from_file()
+    vs = [base] + [_variant(base, rng, k) for k in range(4)] + [base]
+    cs = [design_controller(v, "pd").controller for v in vs]
+    scs = [Scenario(duration=30.0, controller_dt=0.02, eta_ref=(0.5, 0, 0, 0, 0, 0))]
+    scs += [_scenario(rng, k, False, duration=30.0) for k in range(1, 5)]
+    scs.append(Scenario(duration=30.0, controller_dt=0.02, x0=(0, 0, 0, 3.0, 0, 0, 0, 0, 0, 1.4, 0, 0)))
+    br = simulate_batch(vs, cs, scs, record_every=3)
+    bm = batch_performance_metrics(br)
+    stable = []
+    for k in range(5):
+        m = performance_metrics(br.result(k), vs[k])
+        stable.append(m["stable"])
+        assert bm["stable"][k] == m["stable"]
+        for key in ("two_norm_total", "final_position_error", "final_heading_error", "max_abs_thrust"):
+            assert bm[key][k] == pytest.approx(m[key], rel=1e-12, abs=1e-15), key
+        for key in ("two_norm", "inf_norm", "std_pose"):
+            assert bm[key][k] == pytest.approx(list(m[key].values()), rel=1e-12, abs=1e-15), key
+        assert bm["velocity_error_last"][k] == pytest.approx(m["verdict"]["velocity_error_last"], rel=1e-12)
+        assert bm["position_error_controlled"][k] == pytest.approx(m["verdict"]["position_error_controlled"],
+                                                                   rel=1e-9, abs=1e-15)
+    assert bm["diverged"][5] and not bm["stable"][5] and np.isnan(bm["two_norm_total"][5])
+    assert stable[0], "the calm step should settle"

@@ -297,3 +297,100 @@ def best_case(rows):
     """The best row by `RANKING_RULE`, or None when no row is ranked."""
     ranked = rank_cases(rows)
     return ranked[0] if ranked else None
+
+
+def _body_errors(eta, eta_ref):
+    """`rovlab.kinematics.body_pose_error` of B poses at once (B, 6): the same formula, with the
+    angle part T_Theta^-1 e in closed form."""
+    e = eta_ref - eta
+    e[:, 5] = (e[:, 5] + np.pi) % (2 * np.pi) - np.pi
+    ph, th, ps = eta[:, 3], eta[:, 4], eta[:, 5]
+    cph, sph, cth, sth, cps, sps = np.cos(ph), np.sin(ph), np.cos(th), np.sin(th), np.cos(ps), np.sin(ps)
+    R = np.empty((eta.shape[0], 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 0, 2] = cps * cth, -sps * cph + cps * sth * sph, sps * sph + cps * cph * sth
+    R[:, 1, 0], R[:, 1, 1], R[:, 1, 2] = sps * cth, cps * cph + sph * sth * sps, -cps * sph + sth * sps * cph
+    R[:, 2, 0], R[:, 2, 1], R[:, 2, 2] = -sth, cth * sph, cth * cph
+    out = np.empty_like(e)
+    out[:, 0:3] = np.einsum("bji,bj->bi", R, e[:, 0:3])
+    out[:, 3] = e[:, 3] - sth * e[:, 5]
+    out[:, 4] = cph * e[:, 4] + cth * sph * e[:, 5]
+    out[:, 5] = -sph * e[:, 4] + cth * cph * e[:, 5]
+    return out
+
+
+#: the metrics `batch_performance_metrics` gives, per vehicle
+BATCH_METRICS = ("two_norm_total", "two_norm", "inf_norm", "std_pose", "final_position_error",
+                 "final_heading_error", "max_abs_thrust", "tilt_max_deg", "velocity_error_last",
+                 "position_error_controlled", "saturated_fraction", "stable", "diverged")
+
+
+def batch_performance_metrics(batch, *, settle_window: float = 5.0, position_tol: float = POSITION_TOL,
+                              heading_tol: float = HEADING_TOL, tilt_limit_deg: float = TILT_LIMIT_DEG,
+                              loop: str = "position") -> dict:
+    """The numeric metrics of `performance_metrics` and its ``stable`` criterion for every vehicle
+    of a batch (`rovlab.sim.batch.BatchResult`), as arrays over the vehicles (`BATCH_METRICS`);
+    per-DOF metrics are (B, 6) arrays.  The same definitions on the same recorded samples
+    (tested against `performance_metrics` of each vehicle's `SimResult`); a diverged vehicle
+    has NaN metrics, ``diverged`` True and ``stable`` False.
+    """
+    ds = batch.dataset
+    t = ds["time"].values
+    X = ds["state"].values
+    ref = ds["reference"].values
+    F = ds["thrust"].values
+    B, n_t = X.shape[0], t.size
+    steps = np.diff(t)
+    w = np.append(steps, steps[-1]) if steps.size else np.ones(1)
+    diverged = np.isfinite(ds["diverged_time"].values)
+    e_nu = X[:, :, 0:6] - ref[:, :, 0:6]
+    last = t >= t[-1] - settle_window
+    if last.sum() < 3:
+        last = np.arange(n_t) >= n_t - 3
+    half = max(1, int(last.sum()) // 2)
+    v_last = np.full(B, np.nan)
+    first_half = np.full(B, np.nan)
+    pos_err = np.zeros(B)
+    ang_ok = np.ones(B, bool)
+    eb = _body_errors(X[:, -1, 6:12].copy(), ref[:, -1, 6:12].copy())
+    # the vehicles of a batch may control different DOFs: group them by their channels
+    groups: dict = {}
+    for b, v in enumerate(batch.vehicles):
+        groups.setdefault(tuple(v.channels.dofs), []).append(b)
+    for dofs, members in groups.items():
+        idx = np.asarray(members)
+        ch = np.asarray(dofs)
+        e_last = np.abs(X[idx][:, last][:, :, ch] - ref[idx][:, last][:, :, ch])
+        v_last[idx] = e_last.reshape(len(idx), -1).max(axis=1)
+        first_half[idx] = e_last[:, :half].reshape(len(idx), -1).max(axis=1)
+        trans = [i for i in dofs if i < 3]
+        ang = [i for i in dofs if i >= 3]
+        pos_err[idx] = np.linalg.norm(eb[idx][:, trans], axis=1) if trans else 0.0
+        if ang:
+            ang_ok[idx] = (np.abs(eb[idx][:, ang]) <= heading_tol).all(axis=1)
+    finite = np.isfinite(X).all(axis=(1, 2))
+    settled = finite & (v_last < 1e-2) & (v_last <= 1.5 * first_half + 1e-6)
+    with np.errstate(invalid="ignore"):
+        tilt = np.degrees(np.abs(X[:, :, 9:11]).max(axis=(1, 2)))
+        ok = (tilt <= tilt_limit_deg) & settled
+        if loop != "velocity":
+            ok &= (pos_err <= position_tol) & ang_ok
+    ok &= ~diverged
+    two = np.sqrt(np.sum(e_nu ** 2 * w[None, :, None], axis=1))
+    n_samples = int(ds.attrs.get("controller_samples", n_t))
+    out = {
+        "two_norm": two, "two_norm_total": two.sum(axis=1),
+        "inf_norm": np.abs(e_nu).max(axis=1),
+        "std_pose": np.std(X[:, :, 6:12], axis=1),
+        "final_position_error": np.linalg.norm(X[:, -1, 6:9] - ref[:, -1, 6:9], axis=1),
+        "final_heading_error": np.abs((X[:, -1, 11] - ref[:, -1, 11] + np.pi) % (2 * np.pi) - np.pi),
+        "max_abs_thrust": np.abs(F).max(axis=(1, 2)), "tilt_max_deg": tilt, "velocity_error_last": v_last,
+        "position_error_controlled": pos_err,
+        "saturated_fraction": ds["saturated_samples"].values / max(1, n_samples),
+        "stable": ok, "diverged": diverged,
+    }
+    for k in ("two_norm", "two_norm_total", "inf_norm", "std_pose", "final_position_error", "final_heading_error",
+              "max_abs_thrust", "tilt_max_deg", "velocity_error_last", "position_error_controlled"):
+        a = np.asarray(out[k], float)
+        a[diverged] = np.nan
+        out[k] = a
+    return out
