@@ -33,7 +33,7 @@ ALLOWED = {
     "plot": {"errors", "signals", "coupling"},
 }
 #: the parts at the top: studies, bench and cli may use everything below them
-TOP = {"studies": {"cli", "bench"}, "bench": {"cli", "studies"}, "cli": set()}
+TOP = {"studies": {"cli", "bench"}, "bench": {"cli", "studies"}, "gym": {"cli", "bench", "studies"}, "cli": set()}
 
 
 def _part(path: pathlib.Path) -> str:

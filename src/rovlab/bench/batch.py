@@ -8,6 +8,8 @@ side in one process, in vehicle-steps per second (one RK4 step of one vehicle wi
 * rovlab's batched loop (`rovlab.sim.batch.simulate_batch`) on every core numba is allowed
   (``NUMBA_NUM_THREADS``), and the same batch with the `pd` preset's reference model in front;
 * rovlab's single loop (`rovlab.sim.simulate`) run vehicle after vehicle on a few of them;
+* the vector environment of ``rovlab/StationKeeping-v0`` on the same number of vehicles (random
+  actions, autoresets included; `rovlab.gym.bench`), when gymnasium is installed;
 * the same batch in plain vectorised numpy (`rovlab.model.numpy_reference.numpy_rk4_batch`: the
   model and the PD over arrays with a vehicle axis, what a numpy user writes), over fewer
   steps; how far its trajectories are from rovlab's is measured, not assumed.
@@ -124,4 +126,17 @@ def run(vehicles: int = 1024, seconds: float = 10.0, repeat: int = 3, single: in
     rate = out["batched_vehicle_steps_per_s"]
     out["ratios"] = {k_: rate / val for k_, val in out["peers"].items()}
     out["diverged"] = int(res.diverged.sum())
+    out["vector_env"] = vector_env(vehicles)
     return out
+
+
+def vector_env(num_envs: int, steps: int = 600) -> dict:
+    """Steps per second of ``rovlab/StationKeeping-v0``'s vector environment (`rovlab.gym.bench`),
+    or why it was not measured (gymnasium is the optional extra ``rovlab[gym]``)."""
+    from importlib.util import find_spec
+
+    if find_spec("gymnasium") is None:
+        return {"measured": False, "why": 'gymnasium is not installed (pip install "rovlab[gym]")'}
+    from rovlab.gym.bench import vector_steps_per_second
+
+    return {"measured": True, **vector_steps_per_second(num_envs=num_envs, steps=steps)}

@@ -74,6 +74,12 @@ def _print_bench_batch(r: dict) -> None:
     out_console.print(t)
     out_console.print(f"first call (compile or cache load): {r['compile_s']:.2f} s; largest state difference from "
                       f"the numpy batch after {r['numpy_steps']} steps: {r['max_abs_state_diff']['numpy-vectorised']:.2g}")
+    ve = r["vector_env"]
+    if ve["measured"]:
+        out_console.print(f"vector environment rovlab/StationKeeping-v0, {ve['num_envs']} vehicles: "
+                          f"{ve['env_steps_per_second']:.3g} env-steps/s (control every {ve['control_dt']:g} s)")
+    else:
+        out_console.print(f"vector environment: not measured ({ve['why']})")
 
 
 @bench_app.command("analysis")

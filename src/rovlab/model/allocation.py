@@ -383,6 +383,11 @@ class ThrustAllocator:
         return t
 
     # ---------------------------------------------------------------- allocation
+    def __reduce__(self):
+        # the DAQP model holds C memory that can neither be copied nor pickled: a copy (deepcopy,
+        # dask transport, a Gymnasium env spec) rebuilds the allocator from its definition
+        return (_rebuild_allocator, (self._T, self._lo, self._hi, self._w, self._method, self._reg))
+
     def allocate(self, tau) -> np.ndarray:
         """Thrust demands ``f`` for the generalised force ``tau``: the ``f`` of `solve`.
 
@@ -556,3 +561,8 @@ class ThrustAllocator:
     def __repr__(self) -> str:
         return (f"ThrustAllocator(n={self._n}, rank={self._rank}, method={self._method!r}, "
                 f"weights={self._w.tolist()})")
+
+
+def _rebuild_allocator(T, f_min, f_max, weights, method, regularization):
+    """`ThrustAllocator` from its definition (`ThrustAllocator.__reduce__`)."""
+    return ThrustAllocator(T, f_min, f_max, weights=weights, method=method, regularization=regularization)

@@ -734,6 +734,69 @@ class BatchPlant:
         self.samples += 1
         return self.states
 
+    def _indices(self, index, what: str) -> np.ndarray:
+        idx = np.arange(self.B) if index is None else np.asarray(index).reshape(-1)
+        if idx.size and (idx.dtype.kind not in "iu" or idx.min() < 0 or idx.max() >= self.B):
+            raise InputError(f"BatchPlant.{what}: index {index!r}; needs vehicle indices 0 .. {self.B - 1}")
+        return idx.astype(np.int64)
+
+    def set_vehicles(self, index, vehicles) -> None:
+        """Replace the vehicles at ``index`` (k indices) by ``vehicles`` (k vehicles of the batch's
+        thruster model and count, each a step RK4 can take): their parameters act from the next
+        `step` on; their states are kept (`reset` them to start again).  For domain
+        randomisation per episode (`rovlab.gym`)."""
+        from rovlab.model.batch_kernel import _LANE_FIELDS
+
+        idx = self._indices(index, "set_vehicles")
+        vehicles = list(vehicles)
+        if len(vehicles) != idx.size:
+            raise InputError(f"BatchPlant.set_vehicles: {len(vehicles)} vehicles for {idx.size} indices")
+        vs = list(self.vehicles)
+        v0 = self.vehicles[0]
+        for i, v in zip(idx, vehicles):
+            if v.n_thrusters != self.n_thrusters or v.params.model != v0.params.model:
+                raise InputError(f"BatchPlant.set_vehicles: vehicle {i} ({v.name}) has {v.n_thrusters} "
+                                 f"{v.thruster_model} thrusters; the batch has {self.n_thrusters} {v0.thruster_model}")
+            try:
+                check_step(v, self.dt)
+            except InputError as exc:
+                raise InputError(f"BatchPlant.set_vehicles: vehicle {i}: {exc}") from None
+            sc = self.scenarios[i]
+            if sc.tether and v.params.tether_on == 0:
+                raise InputError(f"BatchPlant.set_vehicles: vehicle {i} ({v.name}) has no tether fit but its "
+                                 "scenario has the tether on: use rovlab.sim.tether.with_tether(vehicle)")
+            p = v.params if sc.tether else v.params._replace(tether_on=0)
+            c, b = divmod(int(i), self.L)
+            for f in _LANE_FIELDS:
+                getattr(self._P, f)[c, ..., b] = np.asarray(getattr(p, f), float)
+            self._P.tether_on[c, b] = float(p.tether_on)
+            if self.command == "tau":
+                self._TPINV[c, :, :, b] = clip_allocator(v).pseudo_inverse
+            self.f_min[i], self.f_max[i] = v.allocation.f_min, v.allocation.f_max
+            vs[i] = v
+        self.vehicles = tuple(vs)
+
+    def set_disturbances(self, index=None, *, current=None, boat_drift=None, external_wrench=None) -> None:
+        """Set the disturbances of the vehicles at ``index`` (default all) directly: ``current``
+        (k, 3) the current's velocity in NED (m/s), ``boat_drift`` (k, 2) the boat's position
+        (dx, dy) now (m; held: the scenario's drift ramp no longer applies to these vehicles),
+        ``external_wrench`` (k, 6) body wrench (N, N m); None leaves that one as it is.  For a
+        caller that keeps a clock per vehicle (`step` follows one clock for the batch)."""
+        idx = self._indices(index, "set_disturbances")
+        c, b = np.divmod(idx, self.L)
+        for name, val, rows in (("current", current, slice(19, 22)), ("boat_drift", boat_drift, slice(22, 24)),
+                                ("external_wrench", external_wrench, slice(25, 31))):
+            if val is None:
+                continue
+            k = rows.stop - rows.start
+            a = np.asarray(val, float)
+            if a.shape != (idx.size, k) or not np.isfinite(a).all():
+                raise InputError(f"BatchPlant.set_disturbances: {name} of shape {a.shape}; needs ({idx.size}, {k}) "
+                                 "finite numbers")
+            self._SC[c, rows, b] = a
+            if name == "boat_drift":
+                self._SC[c, 24, b] = 0.0
+
 
 class _NoLaw:
     """Stands for the controller in `_check_batch` (the commands come from outside)."""
