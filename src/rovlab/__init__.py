@@ -18,8 +18,43 @@ Every name is imported on first use (PEP 562), so ``import rovlab`` stays light 
 matplotlib's backend.
 """
 
-from importlib import import_module
-from importlib.metadata import PackageNotFoundError, version as _version
+import os as _os
+import signal as _signal
+import sys as _sys
+
+
+def _starting_as_command() -> bool:
+    """This process is the ``rovlab`` command starting (its console script, or ``python -m
+    rovlab.cli``), not a Python program importing rovlab, nor a worker process that the command
+    started (a spawned child runs the parent's main script with the parent's argv, but its own
+    command line ends in ``--multiprocessing-fork``).  Cheap: it runs on every import."""
+    orig = getattr(_sys, "orig_argv", [])
+    if "--multiprocessing-fork" in orig:
+        return False
+    argv0 = _os.path.basename(_sys.argv[0]) if _sys.argv else ""
+    return argv0 in ("rovlab", "rovlab.exe") or any(a == "-m" and b == "rovlab.cli" for a, b in zip(orig, orig[1:]))
+
+
+def _interrupted_while_starting(signum, frame):  # pragma: no cover - timing
+    # nothing can have been written yet: say so and stop, without a traceback from an import
+    _os.write(2, b"rovlab: interrupted (while starting; nothing was written)\n")
+    _os._exit(130)
+
+
+# Before anything else is imported (importlib.metadata below, then the command line's typer, rich,
+# numpy: about 0.3 s), so that Ctrl-C or SIGTERM at any moment of a ``rovlab`` command's start is
+# one line and exit 130, not a KeyboardInterrupt traceback from an import.  `rovlab.cli.main`
+# installs the command's own handler when it starts.  (The interpreter's own start, before this
+# package is imported, is beyond any program's reach.)
+if _starting_as_command():
+    try:
+        for _s in (_signal.SIGINT, _signal.SIGTERM):
+            _signal.signal(_s, _interrupted_while_starting)
+    except ValueError:  # pragma: no cover - not the main thread
+        pass
+
+from importlib import import_module  # noqa: E402
+from importlib.metadata import PackageNotFoundError, version as _version  # noqa: E402
 
 try:
     __version__ = _version("rovlab")

@@ -17,7 +17,8 @@ that nothing rovlab did not write is ever deleted: a folder is replaced only if 
 is rovlab's own unchanged output of the same kind of command; otherwise rovlab refuses, naming the
 entries, or with ``overwrite`` keeps them (moved into the new folder).  `check_output_directory`
 runs these checks (and the ones of the path: writable, not a mount point, not full) before any
-work; ``docs/output.md`` describes the rules.
+work.  One run at a time writes a folder (`output_lock`: a second one is refused, naming the
+first one's pid); ``docs/output.md`` describes the rules.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ from rovlab.errors import InputError, RovlabError
 __all__ = ["atomic_write", "atomic_write_text", "atomic_write_json", "atomic_directory",
            "check_output_directory", "output_policy", "OutputPolicy", "OUTPUT_MARKER", "survey_output",
            "OutputSurvey", "read_manifest", "write_manifest", "hash_files", "recover_siblings",
-           "fault_error", "describe"]
+           "fault_error", "describe", "output_lock", "lock_path"]
 
 _log = logging.getLogger("rovlab")
 
@@ -996,9 +997,212 @@ def recover_siblings(final, pol: OutputPolicy | None = None) -> list[str]:
     return notes
 
 
+# --------------------------------------------------------------------------------------- lock
+#
+# One run at a time writes an output folder.  Two runs on one --out would otherwise both pass the
+# checks, both build a result and replace each other's (or a sweep's case files would be taken
+# for a user's by the other run): the second is refused at once, naming the folder and the other
+# run's pid.  We refuse rather than wait because a run can last hours, a waiting command looks
+# hung, and the user who started two runs on one folder most likely meant two folders (git does
+# the same with its index.lock).
+#
+# The lock is ``fcntl.flock`` on a hidden sibling file, ``.NAME.lock``, beside the folder (not on
+# the folder itself: the folder is replaced by a rename, and a lock on the old one would not stop
+# a run that opens the new one).  The kernel releases a flock when its process dies, however it
+# dies, so a lock file left by a killed run is simply taken over by the next one; the file holds
+# the pid and host of its run, for the message.  It is removed when the run ends.  Within one
+# process the lock is re-entrant (the command line holds it from its first check to its last
+# rename; the library's writers inside take it again).  Where flock does not exist (Windows)
+# there is no lock.
+
+#: what a lock file starts with (a file of that name without it is not rovlab's: never touched)
+LOCK_HEADER = "rovlab output lock"
+
+
+@dataclass
+class _Lock:
+    path: Path | None
+    fd: int | None
+    count: int = 1
+    #: folders created so that the lock file has a place (removed again if empty at release)
+    created: list = field(default_factory=list)
+    #: the lock is on the folder itself (a sweep's mount point whose parent cannot be written)
+    on_folder: bool = False
+
+
+_LOCKS: dict[Path, _Lock] = {}
+_LOCKS_GUARD = threading.Lock()
+
+
+def lock_path(final) -> Path:
+    """The lock file of the output folder ``final`` (``.NAME.lock`` beside it)."""
+    final = _final_path(final)
+    return final.with_name(f".{final.name}.lock")
+
+
+def _holder(fd: int | None, final: Path) -> str:
+    """`` (pid N on host H)`` of the run that holds the lock, read from the lock file (or, for a
+    lock on the folder itself, from its manifest)."""
+    text = ""
+    if fd is not None:
+        try:
+            text = os.pread(fd, 200, 0).decode("utf-8", "replace")
+        except OSError:
+            text = ""
+    m = re.match(re.escape(LOCK_HEADER) + r": pid (\d+) on (\S+)", text)
+    if m:
+        here = m[2] == socket.gethostname()
+        return f" (pid {m[1]}{'' if here else ' on ' + m[2]})"
+    man = read_manifest(final) if final.is_dir() else None
+    if man is not None and man.pid and man.state in ("building", "running"):
+        return f" (pid {man.pid})"
+    return ""
+
+
+def _busy(final: Path, who: str) -> InputError:
+    return InputError(
+        f"the output folder {final} is being written by another rovlab run{who}; one run at a time "
+        f"writes a folder, so this one stops here, before any work; wait for that run to end, or "
+        f"choose another folder")
+
+
+def _acquire(final: Path, in_place: bool) -> _Lock:
+    import fcntl
+
+    path = lock_path(final)
+    created: list[Path] = []
+    for _ in range(20):  # a lock file removed by its run between our open and our flock: again
+        try:
+            if not final.parent.is_dir():
+                _make_parents(final.parent, created)
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0),
+                         0o644)
+        except OSError as exc:
+            if in_place and final.is_dir() and exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+                # a sweep into a mount point whose parent is not ours: lock the folder itself
+                return _lock_folder(final)
+            _remove_created(created)
+            if exc.errno == errno.ELOOP:
+                raise InputError(f"cannot lock the output folder {final}: {path} is a link, not rovlab's lock "
+                                 "file; move it away") from None
+            raise RovlabError(f"cannot lock the output folder {final}: {_cause(exc)} ({path})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            who = _holder(fd, final)
+            os.close(fd)
+            _remove_created(created)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise _busy(final, who) from None
+            raise RovlabError(f"cannot lock the output folder {final}: {_cause(exc)} ({path})") from None
+        try:
+            st, now = os.fstat(fd), os.lstat(path)
+        except OSError:
+            now = None
+        if now is None or (st.st_dev, st.st_ino) != (now.st_dev, now.st_ino):
+            os.close(fd)
+            continue
+        try:
+            old = os.pread(fd, 200, 0).decode("utf-8", "replace")
+        except OSError:
+            old = ""
+        if old and not old.startswith(LOCK_HEADER):
+            os.close(fd)
+            _remove_created(created)
+            raise InputError(f"cannot lock the output folder {final}: {path} exists and is not rovlab's lock file "
+                             "(rovlab keeps its lock there while a run writes the folder); move it away")
+        try:  # best effort: the pid is for the other run's message only (a full disk may refuse it)
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{LOCK_HEADER}: pid {os.getpid()} on {socket.gethostname()}\n".encode(), 0)
+        except OSError:
+            pass
+        return _Lock(path, fd, created=created)
+    raise RovlabError(f"cannot lock the output folder {final}: its lock file {path} keeps being "  # pragma: no cover
+                      "replaced")
+
+
+def _lock_folder(final: Path) -> _Lock:
+    import fcntl
+
+    fd = os.open(final, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0))
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(fd)
+        raise _busy(final, _holder(None, final)) from None
+    return _Lock(None, fd, on_folder=True)
+
+
+def _release(lk: _Lock) -> None:
+    if lk.path is not None and lk.fd is not None:
+        # ours only: the file this descriptor locks (not one a later run made at that name)
+        try:
+            st, now = os.fstat(lk.fd), os.lstat(lk.path)
+            if (st.st_dev, st.st_ino) == (now.st_dev, now.st_ino):
+                os.unlink(lk.path)
+        except OSError:
+            pass
+    if lk.fd is not None:
+        try:
+            os.close(lk.fd)
+        except OSError:  # pragma: no cover
+            pass
+    _remove_created(lk.created)
+
+
+@contextlib.contextmanager
+def output_lock(final_dir, *, in_place: bool = False) -> Iterator[Path]:
+    """Hold the lock of the output folder ``final_dir`` for the ``with`` block (see the notes
+    above this function in the source): refuse at once if another process holds it.
+
+    Parameters
+    ----------
+    final_dir : path
+        The output folder (it need not exist; missing parents are created for the lock file and
+        removed again at the end if they are still empty).
+    in_place : bool
+        The caller writes into the folder itself (a sweep): where the folder's parent cannot be
+        written (a mount point's), the lock is taken on the folder instead.
+
+    Yields
+    ------
+    pathlib.Path
+        The absolute folder path.
+
+    Raises
+    ------
+    InputError
+        Another run holds the lock: the message names the folder and that run's pid.  Or the
+        lock file's name is taken by a file that is not rovlab's (it is named, and left alone).
+    RovlabError
+        The lock file cannot be created (a read-only or full disk, no permission).
+    """
+    final = _final_path(final_dir)
+    try:
+        import fcntl  # noqa: F401
+    except ImportError:  # pragma: no cover - Windows: no lock
+        yield final
+        return
+    with _LOCKS_GUARD:
+        lk = _LOCKS.get(final)
+        if lk is not None:
+            lk.count += 1
+        else:
+            lk = _LOCKS[final] = _acquire(final, in_place)
+    try:
+        yield final
+    finally:
+        with _LOCKS_GUARD:
+            lk.count -= 1
+            if lk.count == 0:
+                _LOCKS.pop(final, None)
+                with _shielded():
+                    _release(lk)
+
+
 # ----------------------------------------------------------------------------------- checking
 def check_output_directory(final_dir, *, kind: str | None = None, overwrite: bool | None = None,
-                           in_place: bool = False) -> Path:
+                           in_place: bool = False, hold: contextlib.ExitStack | None = None) -> Path:
     """Check, before any work is done, that ``final_dir`` may be written as an output folder.
 
     Parameters
@@ -1019,6 +1223,11 @@ def check_output_directory(final_dir, *, kind: str | None = None, overwrite: boo
     in_place : bool
         The caller writes into the folder itself instead of replacing it (no mount-point check;
         the folder itself must be writable).
+    hold : contextlib.ExitStack, optional
+        Keep the folder's lock (`output_lock`) in this stack: the caller holds it until the
+        stack closes, so no other run starts writing the folder between this check and the
+        caller's last write.  Default: the lock is taken for the check only (which still refuses
+        a folder another run is writing).
 
     Returns
     -------
@@ -1028,8 +1237,9 @@ def check_output_directory(final_dir, *, kind: str | None = None, overwrite: boo
     Raises
     ------
     InputError
-        The path cannot name an output folder (".", a file, under a file, a mount point), or its
-        content is refused; the message names the entries (up to `SHOWN`, then "and N more").
+        The path cannot name an output folder (".", a file, under a file, a mount point), its
+        content is refused (the message names the entries, up to `SHOWN`, then "and N more"),
+        or another rovlab run is writing it (the message names the folder and that run's pid).
     RovlabError
         The folder cannot be written (read-only file system, no permission, a full disk).
 
@@ -1043,16 +1253,28 @@ def check_output_directory(final_dir, *, kind: str | None = None, overwrite: boo
         kind = pol.kind
     if overwrite is None:
         overwrite = pol.overwrite if pol is not None else False
-    _check(final, kind, overwrite, in_place, pol)
+    _check(final, kind, overwrite, in_place, pol, hold=hold)
     return final
 
 
-def _check(final: Path, kind: str | None, overwrite: bool, in_place: bool, pol: OutputPolicy | None
-           ) -> OutputSurvey | None:
-    """`check_output_directory` after its defaults are resolved; the survey it judged."""
-    hint = pol.hint if pol is not None else "pass overwrite=True"
+def _check(final: Path, kind: str | None, overwrite: bool, in_place: bool, pol: OutputPolicy | None, *,
+           hold: contextlib.ExitStack | None = None) -> OutputSurvey | None:
+    """`check_output_directory` after its defaults are resolved; the survey it judged.  The
+    folder's lock is held over the survey (and kept in ``hold`` if given)."""
     # without a kind the caller (a sweep's engine) writes in place: a mount point is fine
     _check_path(final, in_place or kind is None)
+    # after the path checks (their messages name the path's own problem first), before the
+    # survey: what is judged is then what no other run is changing
+    if hold is not None:
+        hold.enter_context(output_lock(final, in_place=in_place or kind is None))
+        return _judge(final, kind, overwrite, in_place, pol)
+    with output_lock(final, in_place=in_place or kind is None):
+        return _judge(final, kind, overwrite, in_place, pol)
+
+
+def _judge(final: Path, kind: str | None, overwrite: bool, in_place: bool, pol: OutputPolicy | None
+           ) -> OutputSurvey | None:
+    hint = pol.hint if pol is not None else "pass overwrite=True"
     recover_siblings(final, pol)
     if in_place:
         return None
@@ -1123,9 +1345,10 @@ def atomic_directory(final_dir, *, kind: str | None = None, overwrite: bool | No
     Raises
     ------
     InputError
-        The folder is refused (`check_output_directory`), before the block runs; or something
-        was added to it or changed in it while the block ran (checked again just before the new
-        folder is moved into place), without ``overwrite``: then nothing is moved or deleted.
+        The folder is refused (`check_output_directory`: its content, or another rovlab run is
+        writing it), before the block runs; or something was added to it or changed in it while
+        the block ran (checked again just before the new folder is moved into place), without
+        ``overwrite``: then nothing is moved or deleted.
     RovlabError
         A disk fault (full, read-only, no permission, busy): one message with the path and the
         cause; nothing is left of the new folder and the old one is as it was.
@@ -1135,8 +1358,9 @@ def atomic_directory(final_dir, *, kind: str | None = None, overwrite: bool | No
     When the block ends, rovlab hashes every file in the new folder and writes the manifest; then
     the old folder is renamed to a hidden ``.old`` sibling, the new one into place, and the old
     one is retired: entries rovlab did not write move into the new folder, rovlab's files are
-    deleted.  SIGINT / SIGTERM are held back over these renames.  A run killed at any point
-    leaves either the old folder or the new one at ``final_dir`` (between the two renames,
+    deleted.  The folder's lock (`output_lock`) is held from the first check until the old
+    folder is retired.  SIGINT / SIGTERM are held back over these renames.  A run killed at any
+    point leaves either the old folder or the new one at ``final_dir`` (between the two renames,
     microseconds, neither), plus hidden siblings the next run on the same folder puts right
     (`recover_siblings`).  If the block raises, the temporary folder is removed and the old
     folder is untouched.
@@ -1146,8 +1370,15 @@ def atomic_directory(final_dir, *, kind: str | None = None, overwrite: bool | No
     kind = kind or (pol.kind if pol is not None else DEFAULT_KIND)
     if overwrite is None:
         overwrite = pol.overwrite if pol is not None else False
+    with contextlib.ExitStack() as held:  # the folder's lock, until the old folder is retired
+        first = _check(final, kind, overwrite, False, pol, hold=held)
+        yield from _build(final, kind, overwrite, pol, first)
+
+
+def _build(final: Path, kind: str, overwrite: bool, pol: OutputPolicy | None, first: OutputSurvey):
+    """The body of `atomic_directory` once the folder is checked and locked (a generator that
+    yields the temporary folder once)."""
     hint = pol.hint if pol is not None else "pass overwrite=True"
-    first = _check(final, kind, overwrite, False, pol)
     existed = first.exists
     created: list[Path] = []
     tmp = _sibling(final, "tmp")

@@ -3,7 +3,9 @@
 A new command joins the tests by being listed in `COMMANDS`: the option tests feed it each of its
 `Command.bad` options and require exit 2, a message naming the culprit and no work started; if it
 takes ``--out`` the output-folder and fault tests run it on folders holding a user's file, another
-command's result, a read-only or full disk, and so on.
+command's result, a read-only or full disk, and so on, and the concurrent-writer tests run two of
+it at once on one folder (the second refused, naming the first one's pid; the first held in its
+`Command.work` until then).
 
 Placeholders in argument lists: ``{spec}`` (a two-case sweep spec), ``{scheduler}`` (the address of
 the shared dask cluster), ``{matrix}`` (a 2 x 2 gain matrix file), ``{tmp}`` (the test's temporary

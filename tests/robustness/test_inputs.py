@@ -180,6 +180,23 @@ def _spec(tmp_path, body, controller="pid", name="s.toml"):
      r"case c00\d\d: value -[0-9.]+ is not a finite number > 0"),
     ("pid", '[monte_carlo]\nn = 5\n"scenario.duration" = {uniform = [2.0, 4.0]}\n', 'monte_carlo."scenario.duration"',
      r"case c0000 \(scenario.duration = [0-9.]+\): scenario.duration: [0-9.]+ s must be a whole"),
+    # the record interval (s): a whole multiple of the case's step, as --record-every
+    ("pid", 'record_every = 0.015\n[grid]\n"controller.Kp" = [100]\n', "scenario_overrides.record_every",
+     r": record_every 0.015 s: must be a whole multiple of the step dt 0.01 s \(e.g. 0.02\)$"),
+    ("pid", 'record_every = true\n[grid]\n"controller.Kp" = [100]\n', "scenario_overrides.record_every",
+     r"record_every = True: must be a number of seconds > 0"),
+    ("pid", 'record_every = -0.1\n[grid]\n"controller.Kp" = [100]\n', "scenario_overrides.record_every",
+     r"record_every = -0.1: must be a number of seconds > 0"),
+    ("pid", '[grid]\n"scenario.record_every" = [0.05, 0.025]\n', 'grid."scenario.record_every"',
+     r"case c0001 \(scenario.record_every = 0.025\): record_every 0.025 s: must be a whole multiple of the step "
+     r"dt 0.01 s"),
+    ("pid", '[grid]\n"scenario.record_every" = ["1s"]\n', 'grid."scenario.record_every"',
+     r"value '1s': scenario.record_every is a record interval in seconds"),
+    ("pid", 'record_every = 0.04\n[grid]\n"scenario.dt" = [0.01, 0.05]\n', "scenario_overrides.record_every",
+     r"case c0001 \(scenario.dt = 0.05\): record_every 0.04 s: must be a whole multiple of the step dt 0.05 s"),
+    ("pid", '[monte_carlo]\nn = 5\n"scenario.record_every" = {uniform = [0.1, 0.2]}\n',
+     'monte_carlo."scenario.record_every"',
+     r"case c0000 \(scenario.record_every = [0-9.]+\): record_every [0-9.]+ s: must be a whole multiple"),
     # what the case's step cannot integrate: the perturbed vehicle's fastest mode
     ("pid", '[grid]\n"vehicle.damping" = [1.0, 1e6]\n', 'grid."vehicle.damping"',
      r"case c0001 \(vehicle.added_mass = 1.0, vehicle.damping = 1000000.0, scenario.dt = 0.01\): .*fastest mode"),
@@ -250,6 +267,59 @@ def test_a_gram_vehicle_is_refused_naming_mass_inertia_and_thrust(tmp_path):
     assert re.search(r"rigid_body.mass = 0.001 kg with principal moments of inertia up to 9.6 kg m\^2 is a radius "
                      r"of gyration of 98 m", msg), msg
     assert re.search(r"thrust-to-weight ratio 2.85e\+04: the thrusters' 280 N", msg), msg
+
+
+def _heavy_scaled(mass: float) -> str:
+    """The shipped BlueROV2 Heavy at ``mass`` kg as a user scaling it down would write it: mass,
+    buoyancy, inertia, added mass, damping and thrust limits by the mass ratio, lengths kept."""
+    from rovlab.vehicles.spec import shipped_vehicle_path
+
+    text = shipped_vehicle_path("bluerov2_heavy").read_text()
+    f = mass / 13.5
+
+    def scaled(m):
+        return ", ".join(f"{float(x) * f:.6g}" for x in m.group(2).split(","))
+
+    text = text.replace("mass = 13.5", f"mass = {mass!r}").replace("buoyancy = 131.588 ", f"buoyancy = {131.588 * f:.6g} ")
+    for k in ("Ixx", "Iyy", "Izz", "max_thrust", "max_reverse_thrust"):
+        text = re.sub(rf"^({k}) = ([0-9.]+)", lambda m: f"{m.group(1)} = {float(m.group(2)) * f:.6g}", text, flags=re.M)
+    for k in ("diagonal", "linear", "quadratic"):
+        text = re.sub(rf"^({k}) = \[([^\]]+)\]", lambda m: f"{m.group(1)} = [{scaled(m)}]", text, flags=re.M)
+    return text
+
+
+def test_a_one_gram_vehicle_scaled_throughout_is_designed_and_run(run, tmp_path):
+    # issue 12 saw "a ValueError from a reshape" designing for a 1e-3 kg vehicle; a consistently
+    # scaled one is a valid (if odd) vehicle: every controller is designed for it and it runs
+    from rovlab.model.vehicle import Vehicle
+    from rovlab.presets import CONTROLLERS, design_controller
+
+    p = tmp_path / "gram.toml"
+    p.write_text(_heavy_scaled(1e-3))
+    v = Vehicle.from_file(p)
+    assert v.spec.rigid_body.mass == 1e-3
+    for name in CONTROLLERS:
+        design_controller(v, name)
+    r = run(["simulate", "--vehicle", str(p), "--controller", "mpc", "--duration", "2", "--formats", "csv",
+             "--out", str(tmp_path / "sim")])
+    assert r.code == 0 and "Traceback" not in r.err, r.err
+    r = run(["analyze", "--vehicle", str(p), "--plant", "actuated", "--n-omega", "50", "--out", str(tmp_path / "an")])
+    assert r.code == 0 and "Traceback" not in r.err, r.err
+
+
+def test_a_one_gram_mass_left_with_the_full_size_buoyancy_names_both(tmp_path):
+    from rovlab.model.vehicle import Vehicle
+    from rovlab.vehicles.spec import shipped_vehicle_path
+
+    p = tmp_path / "gram.toml"
+    p.write_text(shipped_vehicle_path("bluerov2_heavy").read_text().replace("mass = 13.5", "mass = 1e-3"))
+    with pytest.raises(VehicleFileError) as info:
+        Vehicle.from_file(p)
+    msg = str(info.value)
+    # the weight was printed as "W = 0.0 N"
+    assert "|W - B| = 131.6 N exceeds 10 % of W = 0.00982 N (rigid_body.buoyancy = 131.588 N, rigid_body.mass = " \
+           "0.001 kg)" in msg, msg
+    assert str(p) in msg
 
 
 def test_inertia_that_no_rigid_body_has_is_refused(tmp_path):

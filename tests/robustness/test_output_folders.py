@@ -320,15 +320,54 @@ def test_a_sweep_into_a_folder_of_other_files_needs_overwrite_and_keeps_them(run
     assert by_name("sweep").kind == read_manifest(out).kind
 
 
-def test_a_sweep_written_through_the_python_api_is_resumed_and_adopted(run, scheduler, tmp_path, spec):
-    # run_sweep alone writes a marker without a manifest; the command resumes from its case files
-    # and records them, so the next command can tell them from a user's
+def test_a_sweep_run_from_python_keeps_its_folder_as_the_command_does(run, scheduler, tmp_path, spec):
+    # run_sweep (the library) and `rovlab sweep` share one folder implementation: the same
+    # refusal of what rovlab did not write, a manifest of every file with its hash, which the
+    # command then accepts to resume, and a user's file left where it is
+    from rovlab.errors import InputError
     from rovlab.studies.sweep import run_sweep
 
     out = tmp_path / "sw"
-    run_sweep(spec, out, scheduler=scheduler)
-    assert read_manifest(out) is None
+    user_files(out)
+    with pytest.raises(InputError) as info:
+        run_sweep(spec, out, scheduler=scheduler)
+    msg = str(info.value)
+    assert str(out) in msg and "notes.txt" in msg and "mine/" in msg and "overwrite=True" in msg, msg
+    assert sorted(p.name for p in out.iterdir()) == ["mine", "notes.txt"]
+    s = run_sweep(spec, out, scheduler=scheduler, overwrite=True)
+    assert (s.n_cases, s.n_ok) == (2, 2)
+    assert_user_files(out)
+    m = read_manifest(out)
+    assert m.kind == "sweep" and m.state == "complete"
+    assert {"spec.json", "summary.csv", "summary.json", "summary.png", "cases/c0000.json", "cases/c0001.json"} \
+        == set(m.files)
+    survey = survey_output(out)
+    assert set(survey.verified) == set(m.files) and set(survey.foreign) == {"notes.txt", "mine/"}
     r = run(["sweep", str(spec), "--scheduler", scheduler, "--out", str(out)])
-    assert r.code == 0 and "resuming: 2 of 2 cases" in r.err, r.err
-    assert {"cases/c0000.json", "cases/c0001.json", "spec.json"} <= set(read_manifest(out).files)
+    assert r.code == 0 and "resuming: 2 of 2 cases" in r.err and "notes.txt" in r.err, r.err
+    assert_user_files(out)
+    assert not siblings(out) and not (out.parent / ".sw.lock").exists()
+
+
+def test_a_sweep_stopped_in_python_is_resumed_by_the_command(run, scheduler, tmp_path):
+    from rovlab.studies.sweep import run_sweep
+
+    spec = write_spec(tmp_path, gains=(100, 150, 200))
+    out = tmp_path / "sw"
+
+    class Stop(Exception):
+        pass
+
+    def stop_after_one(done, total):
+        if done >= 1:
+            raise Stop
+
+    with pytest.raises(Stop):
+        run_sweep(spec, out, scheduler=scheduler, batch_seconds=0, progress=stop_after_one)
+    m = read_manifest(out)
+    saved = sorted(p.name for p in (out / "cases").iterdir())
+    assert m.kind == "sweep" and m.state == "stopped" and {f"cases/{n}" for n in saved} <= set(m.files)
     assert not survey_output(out).foreign
+    r = run(["sweep", str(spec), "--scheduler", scheduler, "--out", str(out)])
+    assert r.code == 0 and f"resuming: {len(saved)} of 3 cases" in r.err, r.err
+    assert read_manifest(out).state == "complete" and not survey_output(out).foreign

@@ -17,7 +17,7 @@ import time
 import pytest
 
 from _registry import write_spec
-from conftest import finish, siblings, spawn, spawn_script, wait_for
+from conftest import ENV, finish, siblings, spawn, spawn_script, wait_for
 
 from rovlab._io import read_manifest, survey_output
 
@@ -57,6 +57,123 @@ def test_an_interrupt_during_the_work_exits_130_and_leaves_nothing(tmp_path, sig
     assert r.code == 130, r.err
     assert_one_line(r, f"rovlab: interrupted; nothing half-written was left at {out}")
     assert not (tmp_path / "new").exists()  # the folders created for --out too
+
+
+def _interpreter_start() -> float:
+    """Seconds the interpreter takes here to start and stop with nothing to run (the longest of
+    three): before ``import rovlab`` begins, the interpreter's own start (its site-packages
+    hooks) is beyond any program's reach."""
+    import subprocess
+    import sys
+
+    times = []
+    for _ in range(3):
+        t0 = time.monotonic()
+        subprocess.run([sys.executable, "-c", "pass"], env=ENV, check=True)
+        times.append(time.monotonic() - t0)
+    return max(times)
+
+
+def _entry_points():
+    """How a user starts the command: the console script (if installed beside this Python) and
+    ``python -m rovlab.cli``."""
+    import sys
+    from pathlib import Path
+
+    script = Path(sys.executable).with_name("rovlab")
+    return ["module"] + (["script"] if script.is_file() else [])
+
+
+#: seconds after the interpreter's own start: while rovlab's modules load (typer, rich, numpy,
+#: numba: about 0.5 s), then while the command checks its options and loads the vehicle
+START_DELAYS = (0.01, 0.02, 0.04, 0.07, 0.1, 0.15, 0.2, 0.3, 0.45, 0.6)
+
+
+@pytest.mark.parametrize("entry", _entry_points())
+def test_an_interrupt_at_any_moment_of_the_start_is_one_line_and_130(tmp_path, entry):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    base = _interpreter_start()
+    cmd = [sys.executable, "-m", "rovlab.cli"] if entry == "module" else \
+        [sys.executable, str(Path(sys.executable).with_name("rovlab"))]
+    bad, early = [], 0
+    for i, delay in enumerate(START_DELAYS):
+        out = tmp_path / f"out{i}"
+        sig = (signal.SIGINT, signal.SIGTERM)[i % 2]
+        p = subprocess.Popen([*cmd, "simulate", "--duration", "1", "--out", str(out)], cwd=tmp_path, env=ENV,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        time.sleep(base + delay)
+        p.send_signal(sig)
+        r = finish(p)
+        if (r.code == -sig and not r.err) or ("Traceback" in r.err and "rovlab" not in r.err):
+            # the signal came before ``import rovlab`` began (a machine busier than when the
+            # interpreter's start was timed): the interpreter's own default, not rovlab's
+            early += 1
+            continue
+        lines = rovlab_lines(r.err)
+        ok = r.code == 130 and "Traceback" not in r.err and "Error" not in r.err and lines and \
+            lines[-1].startswith("rovlab: interrupted") and sum(ln.startswith("rovlab:") for ln in lines) == 1
+        if not ok:
+            bad.append(f"{sig.name} at {base:.3f} + {delay} s: exit {r.code}, stderr:\n{r.err[-1500:]}")
+        assert not out.exists() and not siblings(out)
+    assert not bad, "\n\n".join(bad)
+    assert early <= 2, f"{early} of {len(START_DELAYS)} signals came before rovlab started; the timing says nothing"
+
+
+DRIVER_WORK = """
+import os, signal, sys, time, weakref
+import rovlab.sim.simulate as sim
+from rovlab.cli import main
+real = sim.simulate
+def work(*a, **k):
+{body}
+    return real(*a, **k)
+sim.simulate = work
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize("body, code, line", [
+    # the handler runs inside a weakref callback (as the import system's module locks have):
+    # Python only reports the KeyboardInterrupt there, and the command went on to the end
+    ("""    class O: pass
+    o = O()
+    def cb(ref):
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(10000): pass
+    r = weakref.ref(o, cb)
+    del o
+    time.sleep(2)""", 130, "rovlab: interrupted; nothing half-written was left at"),
+    # raised inside a class body's __set_name__ or a C extension's import, the KeyboardInterrupt
+    # comes out as another error
+    ("""    try:
+        os.kill(os.getpid(), signal.SIGINT); time.sleep(2)
+    except KeyboardInterrupt as e:
+        raise RuntimeError("Error calling __set_name__ on 'cached_property' instance") from e""", 130,
+     "rovlab: interrupted; nothing half-written was left at"),
+    # swallowed by a library's bare except: raised again (the command would have gone on to the end)
+    ("""    try:
+        os.kill(os.getpid(), signal.SIGINT); time.sleep(2)
+    except BaseException:
+        pass
+    time.sleep(2)""", 130, "rovlab: interrupted; nothing half-written was left at"),
+    # swallowed again and again: raised again each time, until it ends the command
+    ("""    for _ in range(3):
+        try:
+            os.kill(os.getpid(), signal.SIGINT) if _ == 0 else None; time.sleep(1)
+        except BaseException:
+            pass
+    time.sleep(2)""", 130, "rovlab: interrupted; nothing half-written was left at"),
+], ids=["in-a-weakref-callback", "as-another-error", "swallowed", "swallowed-thrice"])
+def test_an_interrupt_the_code_it_lands_in_mishandles_still_ends_the_command(tmp_path, body, code, line):
+    out = tmp_path / "out"
+    r = finish(spawn_script(DRIVER_WORK.format(body=body), ["simulate", "--duration", "1", "--formats", "csv",
+                                                          "--out", out], cwd=tmp_path))
+    assert r.code == code, r.err
+    assert_one_line(r, line)
+    assert "Traceback" not in r.err and not siblings(out)
 
 
 def test_an_interrupt_while_starting_is_one_line(tmp_path):

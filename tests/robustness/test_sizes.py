@@ -196,3 +196,74 @@ def test_a_record_interval_that_is_not_a_multiple_of_the_step_is_named(seconds):
 
     with pytest.raises(InputError, match=r"--record-every .*whole multiple of the step --dt 0\.01"):
         _record_steps(seconds, 0.01)
+
+
+def test_the_library_analysis_refuses_a_huge_grid_before_allocating(rov):
+    from rovlab.coupling.analysis import analyze_vehicle
+
+    analyze_vehicle(rov, omega0=2.0, omega=np.logspace(-1, 1, 20))  # imports and caches, outside the count
+    grid = np.broadcast_to(1.0, (10**9,))  # a billion frequencies that take 8 bytes
+    tracemalloc.start()
+    t0 = time.perf_counter()
+    with pytest.raises(InputError) as info:
+        analyze_vehicle(rov, omega0=2.0, omega=grid)
+    took = time.perf_counter() - t0
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    msg = str(info.value)
+    assert re.search(r"the coupling analysis on 1,000,000,000 frequencies of a 6 x 6 plant \(1,000,000,000 x 6 x 6 x "
+                     r"16 bytes, x 12 .*\) needs about [0-9.]+ TiB of memory", msg), msg
+    assert re.search(r"use fewer grid points \(a shorter omega grid: [0-9,]+ or fewer fit here\)", msg), msg
+    assert peak < 20 * 2**20 and took < 5.0  # the plant's linearisation only: no response, no measures
+    # the actuated plant is the controlled DOFs' (4 x 4 for the RRC ROV II)
+    with pytest.raises(InputError, match=r"of a 4 x 4 plant"):
+        analyze_vehicle(rov, plant="actuated", omega0=2.0, omega=grid, blocks=(2, 2))
+
+
+@pytest.mark.parametrize("omega, culprit", [
+    (np.array([[1.0, 2.0]]), r"omega must be a 1-D grid .* shape \(1, 2\)"),
+    (np.array([1.0, -2.0]), r"omega must hold finite frequencies > 0"),
+    (np.array([1.0, np.nan]), r"omega must hold finite frequencies > 0"),
+])
+def test_a_bad_library_grid_is_named(rov, omega, culprit):
+    from rovlab.coupling.analysis import analyze_vehicle
+
+    with pytest.raises(InputError, match=culprit):
+        analyze_vehicle(rov, omega0=2.0, omega=omega)
+
+
+def test_a_sweep_case_records_at_the_interval_its_spec_sets(tmp_path):
+    # seconds, as `rovlab simulate --record-every`: the spec's for every case, or swept per case
+    from rovlab.studies.sweep import load_sweep_spec
+    from rovlab.studies.sweep.engine import run_case
+
+    p = tmp_path / "s.toml"
+    p.write_text('controller = "pid"\ncontroller_dt = 0.05\n[scenario_overrides]\nduration = 3.0\nrecord_every = 0.5\n'
+                 '[grid]\n"scenario.record_every" = [0.1, 3.0]\n"controller.Kp" = [150]\n')
+    spec = load_sweep_spec(p)
+    assert spec.record_every == 0.5
+    cases = spec.cases()
+    for case, k in zip(cases, (10, 300)):
+        rec = run_case(spec, case)
+        assert rec["status"] == "ok", rec.get("error")
+        assert rec["metrics"]["record_every"] == k and rec["metrics"]["record_interval"] == pytest.approx(k * 0.01)
+    p.write_text(p.read_text().replace('"scenario.record_every" = [0.1, 3.0]\n', ""))
+    spec = load_sweep_spec(p)
+    assert spec.case_record_steps(spec.cases()[0].params, spec.base_scenario()) == 50
+    assert run_case(spec, spec.cases()[0])["metrics"]["record_interval"] == pytest.approx(0.5)
+
+
+def test_a_long_sweep_case_fits_with_a_coarse_record(tmp_path):
+    from rovlab.studies.sweep import load_sweep_spec
+    from rovlab.studies.sweep.spec import check_cases
+
+    p = tmp_path / "long.toml"
+    p.write_text('controller = "pid"\n[scenario_overrides]\nduration = 1e5\n[grid]\n"controller.Kp" = [150]\n')
+    with pytest.raises(InputError) as info:
+        load_sweep_spec(p)  # 1e7 steps, every one recorded: more than the machine has
+    msg = str(info.value)
+    assert "each case keeps every step of its run (record fewer with record_every = S in [scenario_overrides]" in msg
+    p.write_text(p.read_text().replace("duration = 1e5\n", "duration = 1e5\nrecord_every = 10.0\n"))
+    spec = load_sweep_spec(p)  # 1e4 samples: fits
+    assert spec.case_record_steps({}, spec.base_scenario()) == 1000
+    check_cases(spec)

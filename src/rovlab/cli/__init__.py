@@ -11,6 +11,13 @@ the command (temporary output removed, a sweep's finished cases kept), and signa
 within `GRACE` seconds (a terminal's Ctrl-C reaches every process of the group, a supervisor may
 send SIGTERM right after) do not cut that clean-up short; one that comes later stops at once.  An
 interrupt that arrives once the result is in place exits 0 and says the result is complete.
+
+"At any moment": from the first lines of ``import rovlab`` (which install a handler that exits at
+once: nothing can have been written while the command's modules load) to the end; an interrupt
+that the code it lands in drops (a weakref callback, a ``__del__``, a library's bare ``except``)
+is raised again (`_Interrupt`), one that comes out as another error is still the interrupt
+(`main`), and a clean-up that has not ended `CLEANUP_LIMIT` seconds after the first signal is
+cut short.
 """
 
 from __future__ import annotations
@@ -37,17 +44,16 @@ def _run_as_command() -> bool:
     return argv0 in ("rovlab", "rovlab.exe") or "rovlab.cli" in orig[1:3]
 
 
-def _interrupted_while_starting(signum, frame):  # pragma: no cover - timing
-    # nothing can have been written yet: say so and stop, without a traceback from an import
-    os.write(2, b"rovlab: interrupted (while starting; nothing was written)\n")
-    os._exit(130)
-
+from rovlab import _interrupted_while_starting  # noqa: E402 - installed by rovlab/__init__ already
 
 if _run_as_command() and threading.current_thread() is threading.main_thread():
-    # before the imports below (typer, rich: ~0.3 s), so Ctrl-C there is no traceback either
+    # ``import rovlab`` installed it for the console script and ``python -m rovlab.cli`` before
+    # its own imports; here again for any other way of starting the command, before the imports
+    # below (typer, rich: ~0.3 s), so Ctrl-C there is no traceback either
     for _s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(_s, _interrupted_while_starting)
 
+import _thread  # noqa: E402
 import contextlib  # noqa: E402
 import logging  # noqa: E402
 import time  # noqa: E402
@@ -70,6 +76,13 @@ GRACE = 3.0
 _DASK_COMMANDS = ("sweep", "reproduce")
 #: loggers whose shutdown chatter an interrupt silences
 _NOISY = ("distributed", "tornado", "asyncio", "bokeh")
+#: times a first interrupt that was dropped (raised inside a weakref callback or a __del__, where
+#: Python only reports an exception, or swallowed by a bare except) is raised again
+_REDELIVER = 20
+#: seconds the clean-up after a first interrupt may take before the command stops anyway (closing
+#: a local dask cluster takes a few; a KeyboardInterrupt raised inside the interpreter's import
+#: machinery can leave a module lock held, and the clean-up waiting on it forever)
+CLEANUP_LIMIT = 30.0
 
 
 def _usage_error_types() -> tuple:
@@ -86,6 +99,35 @@ def _usage_error_types() -> tuple:
 _USAGE_ERRORS = _usage_error_types()
 
 
+class _Interrupt(KeyboardInterrupt):
+    """The KeyboardInterrupt a first SIGINT / SIGTERM raises.
+
+    Python drops an exception raised where it cannot propagate (a weakref callback, such as the
+    import system's module locks have, or a ``__del__``), and a library's bare ``except`` drops it
+    too: the command would then go on as if nothing had happened.  So when one of these is freed
+    without having reached `main` (its ``__del__``), the handler is asked to raise another one
+    (`_Interrupts.swallowed`).  typer's conversion of the interrupt into the exit status 130 is
+    no loss: `main` reads the status.
+    """
+
+    #: the handler of the running command (None between commands)
+    owner: "_Interrupts | None" = None
+
+    def __del__(self):
+        owner = _Interrupt.owner
+        if owner is None or owner.settled:
+            return
+        # freed where typer turned it into the exit status (``except KeyboardInterrupt: raise
+        # Exit(130)``, then ``return e.exit_code``): `main` reads that
+        try:
+            where = str(sys._getframe(1).f_globals.get("__name__", ""))
+        except ValueError:  # pragma: no cover - freed outside any Python frame
+            where = ""
+        if where.startswith(("typer.", "click.")):
+            return
+        owner.swallowed()
+
+
 class _Interrupts:
     """The SIGINT / SIGTERM handler of one command (see the module notes)."""
 
@@ -94,20 +136,71 @@ class _Interrupts:
         self.first: float | None = None
         self.saved: dict = {}
         self.gate: _StderrGate | None = None
+        self.signum = signal.SIGINT
+        #: the process is the command (not a test calling `main`): a clean-up that hangs is ended
+        self.watchdog = False
+        #: `main` has taken the interrupt in hand: nothing is raised again
+        self.settled = False
+        #: the command is over: the helper thread ends
+        self.done = False
+        #: a first interrupt was dropped: the helper asks the handler for another
+        self.redeliver = False
+        self.redelivered = 0
+        self._pinged = False
 
     def __call__(self, signum, frame):
+        if self._pinged:  # the helper, asking for the dropped interrupt again (not a signal)
+            self._pinged = False
+            if self.redeliver and not self.settled:
+                self.redeliver = False
+                raise _Interrupt
+            return
         self.count += 1
         if self.count == 1:
             self.first = time.monotonic()
+            self.signum = signum
+            _common.RUN.interrupted = True
             if self.gate is not None:
                 self.gate.close()
             self.hush()
-            raise KeyboardInterrupt
+            # a bare thread (no lock of the threading module, which the code this handler
+            # interrupts may hold)
+            _thread.start_new_thread(self._helper, ())
+            raise _Interrupt
         if time.monotonic() - (self.first or 0.0) <= GRACE:
             return  # the clean-up the first signal started goes on
         line, rc = _interrupt_line()
         os.write(2, (line + " (stopped at once by a second signal)\n").encode())
         os._exit(rc)
+
+    def swallowed(self) -> None:
+        """An `_Interrupt` was dropped before `main` took it in hand: raise another (flags only:
+        this runs in a ``__del__``)."""
+        if self.redelivered < _REDELIVER:
+            self.redelivered += 1
+            self.redeliver = True
+
+    def settle(self) -> None:
+        """`main` has the interrupt in hand: raise no more."""
+        self.settled = True
+        self.redeliver = False
+
+    def _helper(self) -> None:
+        """From the first signal to the end of the command: ask the main thread's handler again
+        for a dropped interrupt (`_thread.interrupt_main`; it cannot raise from here), and, in
+        the command's process, end a clean-up that has not ended within `CLEANUP_LIMIT` s."""
+        while not self.done:
+            time.sleep(0.02)
+            if self.redeliver and not self.settled:
+                self._pinged = True
+                try:
+                    _thread.interrupt_main(self.signum)
+                except (TypeError, ValueError):  # pragma: no cover - no Python handler for it
+                    pass
+            if self.watchdog and not self.done and time.monotonic() - (self.first or 0.0) > CLEANUP_LIMIT:
+                line, rc = _interrupt_line()
+                os.write(2, (line + f" (stopped: the clean-up did not end within {CLEANUP_LIMIT:g} s)\n").encode())
+                os._exit(rc)
 
     def hush(self) -> None:
         """From the first signal on, only rovlab speaks: the dask cluster's shutdown logs,
@@ -248,13 +341,21 @@ def main(argv: Optional[list[str]] = None) -> int:
     """Entry point; returns the exit status (the console script passes it to sys.exit).
 
     A RovlabError (or a disk fault) becomes one message on stderr and status 2; usage errors keep
-    click's status 2; an interrupt is status 130 (0 if the result was already complete).
+    click's status 2; an interrupt is status 130 (0 if the result was already complete).  Once a
+    first SIGINT / SIGTERM has arrived, whatever ends the command ends it as the interrupt (one
+    line, 130): the KeyboardInterrupt may surface as another error (raised inside an import it
+    comes out as an ImportError of a C extension or a RuntimeError of a class body's
+    ``__set_name__``, inside distributed as an AssertionError, in a cluster's clean-up as a
+    RovlabError), or be swallowed whole by a library (the command then returns as if it had
+    finished).
     """
     as_command = argv is None
     if argv is None:
         argv = sys.argv[1:]
     _common.RUN = _common.RunState()
     interrupts = _Interrupts()
+    interrupts.watchdog = as_command
+    _Interrupt.owner = interrupts
     previous = _install(interrupts)
     if as_command and argv and argv[0] in _DASK_COMMANDS and os.name == "posix":
         try:
@@ -262,39 +363,24 @@ def main(argv: Optional[list[str]] = None) -> int:
         except OSError:  # pragma: no cover - no pipe: the children write to stderr as they are
             interrupts.gate = None
     try:
-        with _dask_workers_quiet(argv):
-            rv = app(args=list(argv), standalone_mode=False, prog_name="rovlab")
+        try:
+            with _dask_workers_quiet(argv):
+                rv = app(args=list(argv), standalone_mode=False, prog_name="rovlab")
+        except BaseException as exc:  # noqa: B902 - sorted out in _status
+            return _status(exc, interrupts)
         # typer (standalone_mode=False) turns Ctrl-C into a *returned* exit code (130); a command
         # returns None otherwise
-        if isinstance(rv, int) and rv != 0:
-            if rv == 130:
-                line, rv = _interrupt_line()
-                err_console.print(line, markup=False, highlight=False)
-            return rv
-    except RovlabError as exc:
-        err_console.print(f"rovlab: error: {exc}", style="bold red", markup=False, highlight=False)
-        return 2
-    except (typer.Abort, KeyboardInterrupt):
-        line, rc = _interrupt_line()
-        err_console.print(line, markup=False, highlight=False)
-        return rc
-    except typer.Exit as exc:  # --help and friends
-        return int(getattr(exc, "exit_code", 0) or 0)
-    except _USAGE_ERRORS as exc:  # usage errors (typer >= 0.29 vendors click; older typer uses click)
-        show = getattr(exc, "show", None)
-        show() if show else err_console.print(f"rovlab: error: {exc}", markup=False)
-        return int(getattr(exc, "exit_code", 2))
-    except MemoryError as exc:  # a size no check foresaw: say so, without a traceback
-        err_console.print(f"rovlab: error: out of memory ({exc or 'the computation is too large'}); nothing "
-                          "half-written was left; make the problem smaller (a shorter --duration, a coarser grid)",
-                          style="bold red", markup=False, highlight=False)
-        return 2
-    except OSError as exc:  # a disk fault outside an output folder's own handling
-        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
-        err_console.print(f"rovlab: error: {exc.strerror or exc}{where}", style="bold red", markup=False,
-                          highlight=False)
-        return 2
+        if (isinstance(rv, int) and rv == 130) or interrupts.count:
+            return _interrupted(interrupts)
+        return rv if isinstance(rv, int) else 0
+    except BaseException as exc:  # noqa: B902 - a signal while an error was being reported
+        if not interrupts.count or isinstance(exc, SystemExit):
+            raise
+        return _interrupted(interrupts)
     finally:
+        interrupts.settle()
+        interrupts.done = True
+        _Interrupt.owner = None
         if as_command:
             # the process ends now: a late signal must not turn into a traceback at exit, nor,
             # after an interrupt, the exit handlers of a half-started or half-closed dask
@@ -303,11 +389,52 @@ def main(argv: Optional[list[str]] = None) -> int:
                 signal.signal(s, signal.SIG_IGN)
             if not interrupts.count:
                 interrupts.restore()
+            # A KeyboardInterrupt that ended an exec() or eval() of a string (dataclasses and
+            # namedtuple build their methods so, while a module is imported) leaves CPython's
+            # "exit by SIGINT" flag set, and under ``python -m`` the interpreter would then end by
+            # SIGINT whatever status we return; an exec of a string that completes clears it.
+            exec("pass", {})
         else:
             for s, h in previous.items():
                 signal.signal(s, h)
             interrupts.restore()
-    return 0
+
+
+def _interrupted(interrupts: _Interrupts) -> int:
+    """Print the interrupt's one line; its exit status."""
+    interrupts.settle()
+    line, rc = _interrupt_line()
+    err_console.print(line, markup=False, highlight=False)
+    return rc
+
+
+def _status(exc: BaseException, interrupts: _Interrupts) -> int:
+    """The exit status of a command that raised ``exc`` (its message printed); re-raises what
+    is not the command's to report (a bug: its traceback is the report)."""
+    if isinstance(exc, typer.Exit):  # --help and friends
+        return int(getattr(exc, "exit_code", 0) or 0)
+    if isinstance(exc, SystemExit):
+        raise exc
+    if interrupts.count or isinstance(exc, (typer.Abort, KeyboardInterrupt)):
+        return _interrupted(interrupts)
+    if isinstance(exc, RovlabError):
+        err_console.print(f"rovlab: error: {exc}", style="bold red", markup=False, highlight=False)
+        return 2
+    if isinstance(exc, _USAGE_ERRORS):  # usage errors (typer >= 0.29 vendors click; older typer uses click)
+        show = getattr(exc, "show", None)
+        show() if show else err_console.print(f"rovlab: error: {exc}", markup=False)
+        return int(getattr(exc, "exit_code", 2))
+    if isinstance(exc, MemoryError):  # a size no check foresaw: say so, without a traceback
+        err_console.print(f"rovlab: error: out of memory ({exc or 'the computation is too large'}); nothing "
+                          "half-written was left; make the problem smaller (a shorter --duration, a coarser grid)",
+                          style="bold red", markup=False, highlight=False)
+        return 2
+    if isinstance(exc, OSError):  # a disk fault outside an output folder's own handling
+        where = f" ({exc.filename})" if getattr(exc, "filename", None) else ""
+        err_console.print(f"rovlab: error: {exc.strerror or exc}{where}", style="bold red", markup=False,
+                          highlight=False)
+        return 2
+    raise exc
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -193,6 +193,8 @@ class RunState:
     complete: bool = False
     #: the line an interrupt prints instead of the generic one (a sweep: how many cases are saved)
     interrupt_note: Optional[str] = None
+    #: a first SIGINT / SIGTERM has arrived (whatever the command raises from now on is its end)
+    interrupted: bool = False
     notes: list = field(default_factory=list)
 
     @property
@@ -211,11 +213,15 @@ def _note(text: str) -> None:
 @contextlib.contextmanager
 def output_folder(out: Path, kind: str, overwrite: bool) -> Iterator[object]:
     """Check ``--out`` before the work (`rovlab._io.check_output_directory`) and set the policy
-    the library's writers of this folder follow (kind, ``--overwrite``); yields the policy."""
+    the library's writers of this folder follow (kind, ``--overwrite``); yields the policy.
+
+    The folder's lock (`rovlab._io.output_lock`) is held from the check to the end of the block,
+    so a second command on the same ``--out`` is refused at once, naming this one's pid."""
     from rovlab._io import check_output_directory, output_policy
 
     RUN.out = Path(out)
-    with output_policy(out, kind=kind, overwrite=overwrite, hint="pass --overwrite", report=_note) as pol:
+    with output_policy(out, kind=kind, overwrite=overwrite, hint="pass --overwrite", report=_note) as pol, \
+            contextlib.ExitStack() as held:
         RUN.policy = pol
-        check_output_directory(out)
+        check_output_directory(out, hold=held)
         yield pol

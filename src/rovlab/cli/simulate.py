@@ -96,14 +96,13 @@ def simulate(
 
 
 def _record_steps(seconds, dt) -> int:
-    """``--record-every S`` as a whole number of integration steps of ``dt`` (1 without it)."""
-    if seconds is None:
+    """``--record-every S`` as a whole number of integration steps of ``dt`` (1 without it): the
+    rule a sweep spec's ``record_every`` follows too (`rovlab.studies.sweep.spec.record_steps`)."""
+    if seconds is None:  # (without importing the sweep package)
         return 1
-    k = round(seconds / dt)
-    if k < 1 or abs(k * dt - seconds) > 1e-9 * max(seconds, dt):
-        raise InputError(f"--record-every {seconds:g}: must be a whole multiple of the step --dt {dt:g} s "
-                         f"(e.g. {max(k, 1) * dt:g})")
-    return int(k)
+    from rovlab.studies.sweep.spec import record_steps
+
+    return record_steps(seconds, dt, name="--record-every", dt_name="--dt")
 
 
 def _simulate(vehicle, controller, params, thrust, voltage, thruster_model, sc, fmts, out, overwrite,

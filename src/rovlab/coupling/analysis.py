@@ -316,9 +316,42 @@ def _paired_perron_frobenius(G0, omega0, outs, ins, edmunds: Scaling | None) -> 
 
 def analyze_vehicle(vehicle, *, plant: str = "tau_c", omega0: float, omega=None,
                     blocks=(3, 3)) -> CouplingAnalysis:
-    """The coupling analysis of a vehicle's hover velocity plant (see module docstring)."""
+    """The coupling analysis of a vehicle's hover velocity plant (see module docstring).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    plant : {"tau_c", "tau", "actuated"}
+    omega0 : float
+        Scaling frequency (rad/s).
+    omega : array_like, optional
+        The frequency grid (rad/s, finite, > 0); default `frequency_grid` (1000 points).
+    blocks : tuple of int or None
+        Block sizes of the Edmunds partition; they must add up to the plant's channels.
+
+    Returns
+    -------
+    CouplingAnalysis
+
+    Raises
+    ------
+    InputError
+        A bad plant, grid or block partition; or a grid whose analysis would not fit in the
+        memory here (`rovlab.coupling.sizes.check_analysis_size`: the estimate and the grid that
+        fits), refused before the response is computed.
+    """
+    from rovlab.coupling.sizes import check_analysis_size
+
     sys, outs, ins = plant_model(vehicle, plant)
     omega = frequency_grid() if omega is None else np.asarray(omega, float)
+    if omega.ndim != 1 or omega.size < 1:
+        raise InputError(f"analyze_vehicle: omega must be a 1-D grid of frequencies (rad/s), got shape "
+                         f"{omega.shape}")
+    # from the sizes alone, before the grid's values are looked at (a check over a huge grid
+    # would itself allocate) and before the response is computed
+    check_analysis_size(int(omega.size), len(outs), len(ins), option="a shorter omega grid")
+    if not (np.all(np.isfinite(omega)) and np.all(omega > 0)):
+        raise InputError("analyze_vehicle: omega must hold finite frequencies > 0 (rad/s)")
     if blocks is not None and sum(blocks) != len(outs):
         raise InputError(f"blocks {','.join(map(str, blocks))} do not add up to the {len(outs)} "
                          f"channels of the {plant} plant")

@@ -6,7 +6,8 @@ dominance, RGA, condition numbers, the scaled responses of each scaling) and the
 Measured on the shipped vehicles (tracemalloc, 5 000 and 20 000 points, 4 x 4 and 6 x 6
 plants) that is 6-10 complex arrays of the response's size at the peak; `ANALYSIS_FACTOR` rounds
 it up.  `check_analysis_size` refuses a grid whose estimate exceeds the memory available, naming
-the estimate and the option to change, before anything is allocated.
+the estimate and the option to change, before anything is allocated; ``rovlab analyze`` calls it
+on its options and `analyze_vehicle` on the plant and the grid it is given.
 """
 
 from __future__ import annotations
@@ -44,14 +45,28 @@ def analysis_size(n_omega: int, n_outputs: int, n_inputs: int) -> AnalysisSize:
 
 
 def check_analysis_size(n_omega: int, n_outputs: int, n_inputs: int, *,
-                        available: int | None = None) -> AnalysisSize:
+                        available: int | None = None, option: str = "--n-omega") -> AnalysisSize:
     """Refuse an analysis whose estimated memory (`analysis_size`) exceeds
     `rovlab._validate.MEMORY_SHARE` of the memory available (or of ``available`` bytes).
+
+    Parameters
+    ----------
+    n_omega, n_outputs, n_inputs : int
+        Grid points and the plant's size.
+    available : int, optional
+        Bytes to plan against (default: the memory available here).
+    option : str
+        What the advice names to change (``--n-omega`` on the command line; the ``omega`` grid
+        of `rovlab.coupling.analysis.analyze_vehicle`).
+
+    Returns
+    -------
+    AnalysisSize
 
     Raises
     ------
     InputError
-        The estimate, and the grid size that would fit (``--n-omega``).
+        The estimate, and the grid size that would fit (``option``).
     """
     size = analysis_size(n_omega, n_outputs, n_inputs)
     from rovlab._validate import MEMORY_SHARE, available_memory
@@ -66,5 +81,5 @@ def check_analysis_size(n_omega: int, n_outputs: int, n_inputs: int, *,
                  f"the coupling analysis on {n_omega:,} frequencies of a {n_outputs} x {n_inputs} plant "
                  f"({n_omega:,} x {n_outputs} x {n_inputs} x {COMPLEX_BYTES} bytes, x {ANALYSIS_FACTOR} for the "
                  "measures computed from it)",
-                 f"use fewer grid points (--n-omega{fit})", available=avail)
+                 f"use fewer grid points ({option}{fit})", available=avail)
     return size

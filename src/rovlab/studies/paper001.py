@@ -616,12 +616,11 @@ def table2_uncertainty(vehicle, reading: str = "feasible", *, n: int = 64, durat
     -------
     dict : ``draws`` (the factors), ``spread`` {label: norm of the x, y, z spreads per draw},
         ``quantiles`` {label: {q05, q50, q95}}, ``first`` {label: share of the draws in which it has
-        the smallest spread}, ``worst`` {label: the largest spread with its draw}, ``failed``
-        {label: draws that diverged or did not hold (`performance_metrics` stable = False)},
-        ``seconds`` (the batch's wall time).
+        the smallest spread}, ``worst`` {label: the largest spread with its draw}, ``diverged``
+        {label: draws whose run diverged}, ``not_settled`` {label: draws that did not meet the
+        metrics' stability criterion (`rovlab.metrics.performance`)} with ``not_settled_why`` (the
+        criterion's summary of the first), ``allocation`` (what the batch allocated with).
     """
-    import time as _time
-
     from rovlab.errors import InputError
     from rovlab.metrics.performance import performance_metrics
     from rovlab.presets import design_controller
@@ -654,10 +653,11 @@ def table2_uncertainty(vehicle, reading: str = "feasible", *, n: int = 64, durat
                                       x0=tuple(np.r_[np.zeros(6), TABLE2_SETPOINT]), tether=has_tether,
                                       boat_drift=TABLE2_DRIFT, drift_time=20.0, noise_std=TABLE2_NOISE,
                                       seed=seed + 1 + i, name=f"paper001-table2-{reading}-draw{i}"))
-    t0 = _time.perf_counter()
-    # a controller object is shared by the lanes: the batch copies its memory per lane
-    br = simulate_batch(vehicles, controllers, scenarios, record_every=10)
-    seconds = _time.perf_counter() - t0
+    # a controller object is shared by the lanes: the batch copies its memory per lane.  The
+    # batch runs the pseudo-inverse allocation with saturation; a vehicle whose file asks for the
+    # bounded least-squares QP (solved in Python) is run with the clip here, and the result says so
+    qp = base.allocator.method == "qp"
+    br = simulate_batch(vehicles, controllers, scenarios, record_every=10, allocation="clip" if qp else None)
     spread = {lab: [] for lab in labels}
     diverged, unsettled, why = ({lab: [] for lab in labels} for _ in range(3))
     for j, lab in enumerate(labels):
@@ -675,7 +675,9 @@ def table2_uncertainty(vehicle, reading: str = "feasible", *, n: int = 64, durat
     S = np.array([spread[lab] for lab in labels])                       # (3, n)
     best = np.nanargmin(np.where(np.isnan(S), np.inf, S), axis=0)
     out = {"draws": {k: d.tolist() for k, d in draws.items()}, "ranges": ranges, "n": n, "duration": duration,
-           "record_interval": 0.1, "spread": spread, "seconds": seconds,
+           "record_interval": 0.1, "spread": spread,
+           "allocation": ("pseudo-inverse and saturation (the vehicle file's QP allocation runs in Python, "
+                          "the batch cannot)" if qp else base.allocator.method),
            "quantiles": {lab: {f"q{int(100 * q):02d}": float(np.nanquantile(S[j], q)) for q in (0.05, 0.5, 0.95)}
                          for j, lab in enumerate(labels)},
            "first": {lab: float(np.mean(best == j)) for j, lab in enumerate(labels)},
@@ -753,7 +755,7 @@ def table2(ctx: StudyContext) -> StageOutput:
         f"{first} smallest in {100 * camp['first'][first]:.0f} % of the draws; medians {order}",
         f"added mass x U{tuple(camp['ranges']['added_mass'])}, damping x U{tuple(camp['ranges']['damping'])} (Table 2's "
         f"reading at the centre), the {shown} reading, one batch of {3 * camp['n']} runs on the batched simulator "
-        f"({camp['seconds']:.1f} s); diverged: "
+        f"(allocation: {camp['allocation']}); diverged: "
         + ", ".join(f"{k} {100 * r:.0f} %" for k, r in camp["divergence_rate"].items())))
     zr, zp = roll_pitch_damping_ratios(v)
     sat = {k: ", ".join(f"{c} {100 * f:.0f} %" for c, f in x["saturated_fraction"].items()) for k, x in runs.items()}

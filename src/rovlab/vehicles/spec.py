@@ -299,8 +299,9 @@ class VehicleSpec(_Strict):
             )
         if abs(W - rb.buoyancy) > 0.1 * W and not rb.allow_buoyancy_mismatch:
             raise ValueError(
-                f"rigid_body: |W - B| = {abs(W - rb.buoyancy):.1f} N exceeds 10 % of W = {W:.1f} N; "
-                "set rigid_body.allow_buoyancy_mismatch = true if that is intended"
+                f"rigid_body: |W - B| = {abs(W - rb.buoyancy):.4g} N exceeds 10 % of W = {W:.4g} N "
+                f"(rigid_body.buoyancy = {rb.buoyancy:.6g} N, rigid_body.mass = {rb.mass:.6g} kg); check both "
+                "(units: N, kg), or set rigid_body.allow_buoyancy_mismatch = true if that is intended"
             )
         names = [t.name for t in self.thrusters]
         if len(set(names)) != len(names):

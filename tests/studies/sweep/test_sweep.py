@@ -182,12 +182,15 @@ def test_resume_into_a_folder_of_another_spec_is_refused(tmp_path, cluster):
     (tmp_path / "other").mkdir()
     (tmp_path / "other" / ".rovlab-output").write_text("")
     (tmp_path / "other" / "metrics.json").write_text("{}")
-    with pytest.raises(InputError, match="not a sweep"):
+    with pytest.raises(InputError, match=r"cannot start a sweep in the output folder .*other: it holds what rovlab "
+                                         r"did not write: metrics\.json .*overwrite=True"):
         run_sweep(load_sweep_spec(a), tmp_path / "other")
+    assert sorted(p.name for p in (tmp_path / "other").iterdir()) == [".rovlab-output", "metrics.json"]
     (tmp_path / "mine").mkdir()
     (tmp_path / "mine" / "notes.txt").write_text("keep me")
-    with pytest.raises(RovlabError, match="did not write"):
+    with pytest.raises(RovlabError, match="notes.txt .not written by rovlab"):
         run_sweep(load_sweep_spec(a), tmp_path / "mine")
+    assert [p.name for p in (tmp_path / "mine").iterdir()] == ["notes.txt"]
 
 
 def test_failing_cases_are_recorded_and_the_rest_succeed(tmp_path, cluster):
@@ -219,7 +222,7 @@ def test_failing_cases_are_recorded_and_the_rest_succeed(tmp_path, cluster):
 def test_run_case_records_a_diverged_simulation(monkeypatch, tmp_path):
     import rovlab.sim.simulate as sim
 
-    def diverge(vehicle, controller, scenario):
+    def diverge(vehicle, controller, scenario, **kw):  # (record_every=)
         raise SimulationDiverged(1.25, "state.u", float("inf"), "not finite")
 
     monkeypatch.setattr(sim, "simulate", diverge)
@@ -431,14 +434,15 @@ def test_a_case_that_kills_its_worker_fails_alone(tmp_path, caplog):
         def setup(self, worker):
             import rovlab.studies.sweep.engine as eng
 
-            real = eng.run_case
+            real = eng._case_header
 
-            def run_case(spec, case):
+            # every case's record starts here, batched or not: the process dies at c0030
+            def header(spec, case):
                 if case.case_id == "c0030":
                     os._exit(1)
                 return real(spec, case)
 
-            eng.run_case = run_case
+            eng._case_header = header
 
     spec_path = write_spec(tmp_path, '[grid]\n"controller.Kp" = [60, 80, 100, 120, 140, 160, 180, 200]\n'
                                      '"controller.Kd" = [200, 250, 300, 350, 400]\n')

@@ -42,8 +42,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from rovlab.errors import InputError, RovlabError
-from rovlab._io import OUTPUT_MARKER, atomic_write, atomic_write_json, atomic_write_text, \
-    check_output_directory
+from rovlab._io import _final_path, atomic_write, atomic_write_json, atomic_write_text
+from rovlab.studies.sweep.folder import SweepFolder
 from rovlab.studies.sweep.spec import SPEC_FORMAT, Case, SweepSpec, _plain, load_sweep_spec
 
 __all__ = ["SweepSummary", "FunctionSweep", "run_sweep", "run_case", "run_function_case", "run_batch",
@@ -191,7 +191,9 @@ def run_case(spec: SweepSpec, case: Case) -> dict:
 
     The controller is designed on the nominal vehicle; the simulation runs on the vehicle with
     the tether fit (if the scenario has ``tether = true`` and ``tether_model = "fit"``) and the
-    case's added-mass and damping factors (`Vehicle.perturbed`).
+    case's added-mass and damping factors (`Vehicle.perturbed`), recording one sample every
+    ``record_every`` seconds of the spec or the case (`SweepSpec.case_record_steps`; default
+    every step).
 
     Returns
     -------
@@ -209,16 +211,15 @@ def run_case(spec: SweepSpec, case: Case) -> dict:
     from rovlab.presets import PRESETS
 
     t0 = time.perf_counter()
-    rec = {"case_id": case.case_id, "params": _plain(case.params),
-           "vehicle": {"name": spec.vehicle_name, "sha256": spec.vehicle_sha256, "file": spec.vehicle or "rrc_rov2"},
-           "controller": spec.controller, "controller_params": _plain(spec.controller_params)}
+    rec = _case_header(spec, case)
     try:
         ctrl_params, sc, factors = case_inputs(spec, case.params)
         plant = _tethered_vehicle(spec) if sc.tether and sc.tether_model == "fit" else _nominal_vehicle(spec)
         if factors["added_mass"] != 1.0 or factors["damping"] != 1.0:
             plant = plant.perturbed(**factors)
         ctrl = _controller(spec, sc.controller_dt, ctrl_params)
-        result = simulate(plant, ctrl, sc)
+        # checked with the spec (`check_cases`): a whole multiple of the case's step
+        result = simulate(plant, ctrl, sc, record_every=spec.case_record_steps(case.params, sc))
         loop = PRESETS[spec.controller].loop
         rec["metrics"] = _plain(_finite(performance_metrics(result, plant, loop=loop,
                                                             holding=_holding(plant, sc, loop))))
@@ -326,10 +327,96 @@ def run_batch(spec: SweepSpec | FunctionSweep, cases: list[Case]) -> dict:
     """
     global _cases_run
     warm = _cases_run > 0
-    run = run_function_case if isinstance(spec, FunctionSweep) else run_case
-    records = [run(spec, c) for c in cases]
+    if isinstance(spec, FunctionSweep):
+        records = [run_function_case(spec, c) for c in cases]
+    else:
+        records = run_cases(spec, cases)
     _cases_run += len(cases)
     return {"records": records, "warm": warm}
+
+
+def run_cases(spec: SweepSpec, cases: list[Case]) -> list[dict]:
+    """The records of ``cases`` (each as `run_case` makes it), the simulations of the cases whose
+    controller runs compiled (`rovlab.control.kernels`) batched (`rovlab.sim.batch.simulate_batch`)
+    per time grid and record interval: the batched run of a vehicle equals its single run bit for
+    bit, so the records are those `run_case` writes, only faster.  The constrained MPC (its QP in
+    Python) runs case by case.
+    """
+    from rovlab.control.kernels import kernel_of
+
+    if len(cases) < 2:
+        return [run_case(spec, c) for c in cases]
+    prepared, records = {}, {}
+    for c in cases:
+        t0 = time.perf_counter()
+        rec = _case_header(spec, c)
+        try:
+            ctrl_params, sc, factors = case_inputs(spec, c.params)
+            plant = _tethered_vehicle(spec) if sc.tether and sc.tether_model == "fit" else _nominal_vehicle(spec)
+            if factors["added_mass"] != 1.0 or factors["damping"] != 1.0:
+                plant = plant.perturbed(**factors)
+            ctrl = _controller(spec, sc.controller_dt, ctrl_params)
+            k = spec.case_record_steps(c.params, sc)
+        except Exception as exc:  # noqa: BLE001 - a failed case is a result
+            rec["status"], rec["error"] = "failed", _failure(exc)
+            rec["seconds"] = time.perf_counter() - t0
+            records[c.case_id] = rec
+            continue
+        batchable = (kernel_of(ctrl) is not None and not (sc.tether and sc.tether_model == "solver")
+                     and (ctrl.output_kind != "tau_c" or plant.allocator.method == "clip"))
+        if not batchable:
+            records[c.case_id] = run_case(spec, c)
+            continue
+        key = (sc.dt, sc.controller_dt, sc.duration, k, plant.n_thrusters, plant.thruster_model)
+        prepared.setdefault(key, []).append((c, rec, plant, ctrl, sc, time.perf_counter() - t0))
+    for key, group in prepared.items():
+        _run_group(spec, group, key[3], records)
+    return [records[c.case_id] for c in cases]
+
+
+def _case_header(spec: SweepSpec, case: Case) -> dict:
+    return {"case_id": case.case_id, "params": _plain(case.params),
+            "vehicle": {"name": spec.vehicle_name, "sha256": spec.vehicle_sha256, "file": spec.vehicle or "rrc_rov2"},
+            "controller": spec.controller, "controller_params": _plain(spec.controller_params)}
+
+
+def _run_group(spec: SweepSpec, group: list, k_rec: int, records: dict) -> None:
+    """One batch of prepared cases (same time grid and record): simulate, then each case's
+    metrics as `run_case` computes them; the batch's time shared out over its cases."""
+    from rovlab.errors import SimulationDiverged
+    from rovlab.metrics.performance import performance_metrics
+    from rovlab.presets import PRESETS
+    from rovlab.sim.batch import simulate_batch
+
+    loop = PRESETS[spec.controller].loop
+    t0 = time.perf_counter()
+    try:
+        br = simulate_batch([g[2] for g in group], [g[3] for g in group], [g[4] for g in group], record_every=k_rec)
+    except Exception as exc:  # noqa: BLE001 - the batch as a whole could not run: each case alone
+        _log.info("sweep: a batch of %d cases could not run together (%s: %s); running them one by one",
+                  len(group), type(exc).__name__, exc)
+        for c, *_ in group:
+            records[c.case_id] = run_case(spec, c)
+        return
+    share = (time.perf_counter() - t0) / len(group)
+    for b, (c, rec, plant, ctrl, sc, prep) in enumerate(group):
+        t1 = time.perf_counter()
+        try:
+            if br.diverged[b]:
+                ds = br.dataset.isel(vehicle=b)
+                sig = str(ds["diverged_signal"].item())
+                raise SimulationDiverged(float(ds["diverged_time"]), sig, float("nan"),
+                                         f"not finite or beyond the physical bound of {sig} (rovlab.sim.simulate.BOUNDS)")
+            result = br.result(b)
+            rec["metrics"] = _plain(_finite(performance_metrics(result, plant, loop=loop,
+                                                                holding=_holding(plant, sc, loop))))
+            rec["status"] = "ok"
+        except Exception as exc:  # noqa: BLE001
+            rec.pop("metrics", None)
+            rec["status"], rec["error"] = "failed", _failure(exc)
+        rec["seconds"] = prep + share + time.perf_counter() - t1
+        rec["batched"] = len(group)
+        records[c.case_id] = rec
 
 
 # ------------------------------------------------------------------------------------ client side
@@ -369,52 +456,6 @@ class SweepSummary:
         return {"n_cases": self.n_cases, "n_ok": self.n_ok, "n_failed": self.n_failed,
                 "n_skipped": self.n_skipped, "out_dir": str(self.out_dir),
                 "parameters": list(self.parameters), "mode": self.mode, "rows": self.rows}
-
-
-def _differences(a, b, prefix="") -> list[str]:
-    if isinstance(a, dict) and isinstance(b, dict):
-        out = []
-        for k in sorted(set(a) | set(b), key=str):
-            out += _differences(a.get(k), b.get(k), f"{prefix}.{k}" if prefix else str(k))
-        return out
-    return [] if a == b else [prefix or "(whole spec)"]
-
-
-def _prepare_folder(spec: SweepSpec, out_dir) -> Path:
-    """Create (or check, to resume) the sweep folder and its spec.json before any work runs."""
-    out = check_output_directory(out_dir)
-    # through JSON, so the comparison with a spec.json read back sees the same types
-    # a function sweep's source is a name, not a file
-    where = spec.source if isinstance(spec, FunctionSweep) else str(Path(spec.source).resolve())
-    doc = {"spec_file": where, "spec": json.loads(json.dumps(spec.to_dict()))}
-    spec_json = out / "spec.json"
-    if spec_json.is_file():
-        try:
-            old = json.loads(spec_json.read_text(encoding="utf-8")).get("spec")
-        except (OSError, ValueError, AttributeError) as exc:
-            raise InputError(f"{spec_json}: cannot read the spec of the sweep in {out} ({exc}); "
-                             "choose a new folder, or delete this one to start again") from None
-        if old != doc["spec"]:
-            diff = _differences(old, doc["spec"]) if isinstance(old, dict) else ["(whole spec)"]
-            shown = ", ".join(diff[:5]) + (" ..." if len(diff) > 5 else "")
-            raise InputError(
-                f"{out} holds a sweep of a different spec: {spec_json} differs from {spec.source} "
-                f"in {shown}; a sweep resumes only with the same spec, so choose a new output "
-                f"folder, or delete {out} to start again")
-    elif out.is_dir() and any(p.name != OUTPUT_MARKER for p in out.iterdir()):
-        raise InputError(f"{out} holds rovlab output that is not a sweep (it has no spec.json); "
-                         "choose a new output folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        marker = out / OUTPUT_MARKER
-        if not marker.exists():
-            marker.write_text("written by rovlab; the folder may be replaced by the next run\n")
-        (out / "cases").mkdir(exist_ok=True)
-    except OSError as exc:
-        raise RovlabError(f"cannot create the sweep folder {out}: {exc.strerror or exc}") from None
-    if not spec_json.exists():
-        atomic_write_json(spec_json, doc)
-    return out
 
 
 def _read_record(path: Path, case_id: str) -> dict | None:
@@ -621,7 +662,7 @@ def _csv_text(rows: list[dict]) -> str:
 
 
 def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case], n_skipped: int) -> SweepSummary:
-    rows, n_ok = [], 0
+    rows, n_ok, records = [], 0, []
     for c in cases:
         rec = _read_record(out / "cases" / f"{c.case_id}.json", c.case_id)
         if rec is None:
@@ -629,6 +670,8 @@ def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case]
                               "the sweep ran; rerun the same sweep to redo the case")
         n_ok += rec["status"] == "ok"
         rows.append(summary_row(spec, c, rec))
+        if spec.mode == "monte_carlo":
+            records.append(rec)
     summary = SweepSummary(n_cases=len(cases), n_ok=n_ok, n_failed=len(cases) - n_ok, n_skipped=n_skipped,
                            rows=rows, out_dir=out, parameters=spec.parameters, mode=spec.mode)
     atomic_write_text(out / "summary.csv", _csv_text(rows))
@@ -639,12 +682,33 @@ def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case]
 
     fig = plot_sweep(rows, spec.parameters, mode=spec.mode, title=f"{spec.controller}: {Path(spec.source).name}")
     atomic_write(out / "summary.png", lambda tmp: fig.savefig(tmp, dpi=110))
+    if spec.mode == "monte_carlo":
+        _write_campaign(spec, out, records)
     return summary
+
+
+def _write_campaign(spec: SweepSpec, out: Path, records: list) -> dict:
+    """A Monte Carlo sweep's report (`rovlab.studies.montecarlo`): campaign.json (failure rate,
+    quantiles, worst cases, sensitivities), campaign.nc (the cases as a labelled Dataset) and the
+    campaign figures."""
+    from rovlab.studies.montecarlo import campaign_dataset, campaign_figures, campaign_report
+
+    drawn = list(spec.distributions)
+    report = campaign_report(records, drawn)
+    report["distributions"] = {k: d.to_dict() for k, d in spec.distributions.items()}
+    report["controller"], report["vehicle"] = spec.controller, spec.vehicle_name
+    atomic_write_json(out / "campaign.json", _finite(report))
+    ds = campaign_dataset(records, drawn)
+    atomic_write(out / "campaign.nc", lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    for name, fig in campaign_figures(report, records, drawn).items():
+        atomic_write(out / f"{name}.png", lambda tmp, f=fig: f.savefig(tmp, dpi=110))
+    return report
 
 
 def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, scheduler: str | None = None,
               workers: int | None = None, batch_seconds: float = DEFAULT_BATCH_SECONDS,
-              progress: Callable[[int, int], None] | None = None) -> SweepSummary:
+              progress: Callable[[int, int], None] | None = None, overwrite: bool = False,
+              folder: SweepFolder | None = None) -> SweepSummary:
     """Run every case of a sweep on dask and write its folder.
 
     Parameters
@@ -652,7 +716,10 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
     spec : SweepSpec, FunctionSweep or path
         A loaded spec, a `FunctionSweep`, or a spec file for `load_sweep_spec`.
     out_dir : path
-        The sweep folder: new, empty, or an earlier run of the *same* spec (resumed).
+        The sweep folder: new, empty, or an earlier run of the *same* spec (resumed).  It is
+        judged and kept by `rovlab.studies.sweep.folder.SweepFolder`, as ``rovlab sweep`` does:
+        its manifest lists every file the sweep wrote, files rovlab did not write stay untouched,
+        and another run writing it at the same time is refused.
     scheduler : str, optional
         Address of a running dask scheduler (``tcp://HOST:8786``).  Default: start a
         ``LocalCluster`` of ``workers`` single-threaded worker processes and close it at the end;
@@ -666,6 +733,14 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
         ``progress(done, total)``, called once before any case runs (``done`` = cases already on
         disk) and after each case is written.  An exception it raises stops the sweep (the cases
         written so far stay; a rerun resumes).
+    overwrite : bool, default False
+        Start the sweep again in a folder that holds another sweep, another command's result or
+        files rovlab did not write: the files its manifest proves rovlab's are removed, every
+        other entry is kept (renamed ``NAME.kept.EXT`` where the sweep writes that name).
+    folder : SweepFolder, optional
+        A folder the caller prepared (`SweepFolder.prepare`) and finishes or stops itself (the
+        command line does, to report on it); ``out_dir`` must be its path.  Default: prepared
+        here, finished when the summary is written, stopped if the sweep stops.
 
     Returns
     -------
@@ -674,20 +749,22 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
     Raises
     ------
     InputError
-        Bad arguments, or ``out_dir`` holds a different sweep (its ``spec.json`` differs) or other
-        rovlab output.
+        Bad arguments; or ``out_dir`` holds a different sweep (its ``spec.json`` differs),
+        another command's result, files rovlab did not write or sweep files changed since it
+        wrote them (each named; see ``overwrite``), or another rovlab run is writing it.
     RovlabError
-        ``out_dir`` holds files rovlab did not write; the cluster cannot be started or reached,
-        or fails (not a case: a failing case is recorded with status "failed").
+        The cluster cannot be started or reached, or fails (not a case: a failing case is
+        recorded with status "failed"); the folder cannot be written.
 
     Notes
     -----
-    Written: ``spec.json`` (the spec as loaded) first, ``cases/<case_id>.json`` as each case
-    finishes, then ``summary.csv``, ``summary.json`` and ``summary.png`` (not for a
-    `FunctionSweep`, whose results have no common metric).  Cases whose file
-    exists are not rerun, failed ones included (their failure is deterministic; delete the file
-    to rerun one).  The local cluster starts worker processes, so a script calling this needs
-    the ``if __name__ == "__main__":`` guard of multiprocessing.
+    Written: ``spec.json`` (the spec as loaded) and the manifest ``.rovlab-output`` first,
+    ``cases/<case_id>.json`` as each case finishes (the manifest catches up every few seconds
+    and when the sweep stops), then ``summary.csv``, ``summary.json`` and ``summary.png`` (not for
+    a `FunctionSweep`, whose results have no common metric).  Cases whose file exists are not
+    rerun, failed ones included (their failure is deterministic; delete the file to rerun one).
+    The local cluster starts worker processes, so a script calling this needs the
+    ``if __name__ == "__main__":`` guard of multiprocessing.
     """
     if not isinstance(spec, (SweepSpec, FunctionSweep)):
         spec = load_sweep_spec(spec)
@@ -700,7 +777,31 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
     if not (isinstance(batch_seconds, (int, float)) and batch_seconds >= 0):
         raise InputError(f"batch_seconds: must be >= 0, got {batch_seconds!r}")
 
-    out = _prepare_folder(spec, out_dir)
+    own = folder is None
+    if own:
+        folder = SweepFolder(out_dir, spec, overwrite)
+        try:
+            folder.prepare()
+        except BaseException:
+            folder.stop()
+            raise
+    elif not folder.prepared or _final_path(out_dir) != folder.path:
+        raise InputError(f"run_sweep: folder must be the prepared SweepFolder of {out_dir} "
+                         "(SweepFolder(out_dir, spec).prepare())")
+    out = folder.path
+    try:
+        summary = _run_in(folder, spec, out, scheduler, workers, batch_seconds, progress)
+    except BaseException:
+        if own:
+            folder.stop()
+        raise
+    if own:
+        folder.finish()
+    return summary
+
+
+def _run_in(folder: SweepFolder, spec, out: Path, scheduler, workers, batch_seconds, progress) -> SweepSummary:
+    """`run_sweep` in a prepared folder: the pending cases on the cluster, then the summary."""
     cases = spec.cases()
     total = len(cases)
     pending = [c for c in cases if _read_record(out / "cases" / f"{c.case_id}.json", c.case_id) is None]
@@ -719,6 +820,7 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
         written.add(rec["case_id"])
         atomic_write_json(out / "cases" / f"{rec['case_id']}.json", rec)
         done += 1
+        folder.update()  # throttled: the manifest catches up every few seconds
         if progress is not None:
             progress(done, total)
 

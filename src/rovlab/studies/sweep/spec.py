@@ -29,7 +29,7 @@ import numpy as np
 
 from rovlab.errors import InputError, RovlabError
 
-__all__ = ["Case", "Distribution", "SweepSpec", "load_sweep_spec", "check_cases", "NAMESPACES",
+__all__ = ["Case", "Distribution", "SweepSpec", "load_sweep_spec", "check_cases", "record_steps", "NAMESPACES",
            "VEHICLE_FACTORS"]
 
 #: the parameter namespaces of [grid] and [monte_carlo] keys
@@ -38,8 +38,21 @@ NAMESPACES = ("controller", "scenario", "vehicle")
 VEHICLE_FACTORS = ("added_mass", "damping")
 #: the special scenario parameter: the current's speed, keeping the scenario's attack and sideslip
 CURRENT_SPEED = "current_speed"
+#: the special scenario parameter of the record interval (s): each case's run records one sample
+#: every ``record_every`` seconds, a whole multiple of ``dt`` (and the last one), as ``rovlab
+#: simulate --record-every`` does; not a `Scenario` field (the simulation takes it beside the
+#: scenario), default every step
+RECORD_EVERY = "record_every"
+#: the scenario parameters a spec takes beyond the `Scenario` fields
+_EXTRA_SCENARIO = (CURRENT_SPEED, RECORD_EVERY)
 #: the distributions of [monte_carlo] and the number of numbers each takes
-DISTRIBUTIONS = {"uniform": 2, "normal": 2, "integers": 2, "choice": None}
+DISTRIBUTIONS = {"uniform": 2, "normal": 2, "loguniform": 2, "integers": 2, "choice": None}
+#: a bound of a ``scenario.current_speed`` distribution given by name: the fastest current the
+#: nominal vehicle can hold station in, in the base scenario's current direction at its set
+#: point's heading (`rovlab.sim.holding.station_keeping_limit`), resolved when the spec is read
+STATION_KEEPING_LIMIT = "station_keeping_limit"
+#: draws of a bounded distribution before the spec is refused as unsatisfiable
+MAX_REJECTIONS = 1000
 #: refuse specs that expand to more cases than this (a typo such as a 1000-value list in each of
 #: four keys would otherwise build 1e12 Case objects before anything is reported)
 MAX_CASES = 1_000_000
@@ -70,6 +83,46 @@ def _is_real(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def record_steps(seconds, dt: float, *, name: str = RECORD_EVERY, dt_name: str = "dt") -> int:
+    """A record interval in seconds as a whole number of integration steps of ``dt``.
+
+    The rule of ``rovlab simulate --record-every`` and of a sweep's ``record_every``: the
+    interval must be a whole multiple of the step (to within 1e-9 of it), so the recorded
+    samples are the states at those steps and nothing is interpolated.
+
+    Parameters
+    ----------
+    seconds : float or None
+        The interval (s); None: every step (1).
+    dt : float
+        The integration step (s).
+    name, dt_name : str
+        How the message names the interval and the step (``--record-every`` and ``--dt`` on
+        the command line).
+
+    Returns
+    -------
+    int
+        Steps per recorded sample (``record_every`` of `rovlab.sim.simulate.simulate`).
+
+    Raises
+    ------
+    InputError
+        ``seconds`` is not a number > 0, or not a whole multiple of ``dt``: the message names
+        both and the nearest interval that is.
+    """
+    if seconds is None:
+        return 1
+    if not _is_real(seconds) or not math.isfinite(seconds) or not seconds > 0:
+        raise InputError(f"{name} = {_plain(seconds)!r}: must be a number of seconds > 0, a whole multiple of the "
+                         f"step {dt_name} {dt:g} s")
+    k = round(seconds / dt)
+    if k < 1 or abs(k * dt - seconds) > 1e-9 * max(seconds, dt):
+        raise InputError(f"{name} {seconds:g} s: must be a whole multiple of the step {dt_name} {dt:g} s "
+                         f"(e.g. {max(k, 1) * dt:g})")
+    return int(k)
+
+
 def _plain(v):
     """A TOML / numpy value as plain, JSON-ready Python (tuples become lists; an infinite bound,
     such as ``vmax = inf``, becomes the string ``"inf"``, which the designs read back)."""
@@ -90,29 +143,49 @@ class Distribution:
 
     Parameters
     ----------
-    kind : {"uniform", "normal", "integers", "choice"}
-        ``uniform = [low, high]``, ``normal = [mean, std]``, ``integers = [low, high]`` (both
+    kind : {"uniform", "normal", "loguniform", "integers", "choice"}
+        ``uniform = [low, high]``, ``normal = [mean, std]``, ``loguniform = [low, high]`` (low > 0:
+        uniform in log, for a factor or a gain spanning decades), ``integers = [low, high]`` (both
         ends included) or ``choice = [value, ...]`` (each equally likely).
     args : tuple
         The numbers (or, for ``choice``, the values) of the file.
+    bounds : tuple or None
+        ``bounds = [low, high]`` beside the distribution: a draw outside is drawn again (the
+        distribution truncated, not clipped, so no mass piles up at a bound).
     """
 
     kind: str
     args: tuple
+    bounds: tuple | None = None
 
-    def sample(self, rng: np.random.Generator):
-        """One draw from ``rng`` as a plain Python value."""
+    def _draw(self, rng: np.random.Generator):
         if self.kind == "uniform":
             return float(rng.uniform(self.args[0], self.args[1]))
         if self.kind == "normal":
             return float(rng.normal(self.args[0], self.args[1]))
+        if self.kind == "loguniform":
+            return float(math.exp(rng.uniform(math.log(self.args[0]), math.log(self.args[1]))))
         if self.kind == "integers":
             return int(rng.integers(self.args[0], self.args[1] + 1))
         # choice: index, not rng.choice, so a list of lists or of mixed types keeps its values
         return _plain(self.args[int(rng.integers(len(self.args)))])
 
+    def sample(self, rng: np.random.Generator):
+        """One draw from ``rng`` as a plain Python value (within ``bounds``)."""
+        if self.bounds is None:
+            return self._draw(rng)
+        lo, hi = self.bounds
+        for _ in range(MAX_REJECTIONS):
+            x = self._draw(rng)
+            if lo <= x <= hi:
+                return x
+        raise InputError(f"{self.to_dict()}: no draw within bounds {list(self.bounds)} in {MAX_REJECTIONS} tries")
+
     def to_dict(self) -> dict:
-        return {self.kind: _plain(list(self.args))}
+        out = {self.kind: _plain(list(self.args))}
+        if self.bounds is not None:
+            out["bounds"] = list(self.bounds)
+        return out
 
 
 @dataclass(frozen=True)
@@ -181,6 +254,10 @@ class SweepSpec:
         ``monte_carlo``: number of samples and the seed of `numpy.random.default_rng`.
     entries : dict
         The file's content as read (JSON-ready); `to_dict` records it in ``spec.json``.
+    record_every : float or None
+        ``[scenario_overrides] record_every``: the record interval of every case's run (s, a
+        whole multiple of the scenario's ``dt``); None: every step.  A swept
+        ``scenario.record_every`` overrides it per case (`case_record_steps`).
     """
 
     source: str
@@ -199,6 +276,7 @@ class SweepSpec:
     n: int | None = None
     seed: int | None = None
     entries: dict = field(default_factory=dict, repr=False)
+    record_every: float | None = None
 
     @property
     def parameters(self) -> tuple[str, ...]:
@@ -222,6 +300,14 @@ class SweepSpec:
         its attack and sideslip).  Raises InputError naming a field whose value it refuses."""
         fields = {k.partition(".")[2]: v for k, v in params.items() if k.startswith("scenario.")}
         return _with_scenario_values(self.base_scenario() if base is None else base, fields)
+
+    def case_record_steps(self, params: dict, scenario) -> int:
+        """Integration steps between the recorded samples of a case's run: its
+        ``scenario.record_every`` (or the spec's `record_every`) in steps of the case's
+        ``scenario.dt`` (`record_steps`; 1 without one).  Raises InputError naming both when the
+        interval is not a whole multiple of the step."""
+        seconds = params.get(f"scenario.{RECORD_EVERY}", self.record_every)
+        return record_steps(seconds, scenario.dt, name=RECORD_EVERY, dt_name="dt")
 
     def cases(self) -> list[Case]:
         """The cases of the sweep, in a fixed order (the same spec always gives the same list).
@@ -284,6 +370,8 @@ class _Reader:
         self.base_scenario = None
         #: the Vehicle, once read
         self.vehicle = None
+        #: ``[scenario_overrides] record_every`` (s), once read
+        self.record_every = None
 
     def error(self, key: str, msg: str) -> InputError:
         return InputError(f"{self.path}: {key}: {msg}" if key else f"{self.path}: {msg}")
@@ -333,9 +421,9 @@ def _check_parameter_name(name: str, controller: str, section: str, r: _Reader) 
                                f"(its parameters: {listed})")
     elif ns == "scenario":
         fields = _scenario_fields()
-        if pname not in fields and pname != CURRENT_SPEED:
+        if pname not in fields and pname not in _EXTRA_SCENARIO:
             raise r.error(key, f"unknown scenario field {pname!r}; Scenario fields are "
-                               f"{', '.join(sorted(fields))} and {CURRENT_SPEED}")
+                               f"{', '.join(sorted(fields))}, and {' and '.join(_EXTRA_SCENARIO)}")
     elif pname not in VEHICLE_FACTORS:
         raise r.error(key, f"unknown vehicle parameter {pname!r}; a sweep varies vehicle."
                            f"{' or vehicle.'.join(VEHICLE_FACTORS)} (factors of Vehicle.perturbed)")
@@ -377,6 +465,12 @@ def _check_value(name: str, value, controller: str, key: str, r: _Reader, case: 
         if not _is_real(value) or not math.isfinite(value) or not value > 0:
             raise r.error(key, f"{at}value {value!r} is not a finite number > 0: vehicle.{pname} is a factor on "
                                f"the vehicle's {pname.replace('_', ' ')} (1: as in the file)")
+    elif pname == RECORD_EVERY:
+        # a number of seconds here; whether it is a whole multiple of the case's step is checked
+        # case by case (`_check_cases`), since dt may be swept too
+        if not _is_real(value) or not math.isfinite(value) or not value > 0:
+            raise r.error(key, f"{at}value {_plain(value)!r}: scenario.{RECORD_EVERY} is a record interval in "
+                               "seconds, a number > 0 (a whole multiple of dt)")
     elif r.base_scenario is not None:
         try:
             _with_scenario_values(r.base_scenario, {pname: value})
@@ -391,6 +485,7 @@ def _with_scenario_values(base, fields: dict):
     (lists as tuples), ``current_speed`` replacing the current's speed (attack and sideslip
     kept).  Raises InputError naming the field a value is refused by."""
     fields = {k: (tuple(v) if isinstance(v, list) else v) for k, v in fields.items()}
+    fields.pop(RECORD_EVERY, None)  # the simulation's, not the scenario's (`SweepSpec.case_record_steps`)
     speed = fields.pop(CURRENT_SPEED, None)
     if speed is not None and (not _is_real(speed) or not math.isfinite(speed)):
         raise InputError(f"scenario.{CURRENT_SPEED}: needs a finite number >= 0 (m/s), got {speed!r}")
@@ -425,33 +520,83 @@ def _read_grid(data, controller: str, r: _Reader) -> dict:
 def _read_distribution(name: str, d, controller: str, r: _Reader) -> Distribution:
     key = _key("monte_carlo", name)
     kinds = ", ".join(f"{k} = [...]" for k in DISTRIBUTIONS)
+    if isinstance(d, dict) and "bounds" in d:
+        d = dict(d)
+        bounds = d.pop("bounds")
+        if (not isinstance(bounds, list) or len(bounds) != 2 or not all(_is_real(b) and math.isfinite(b) for b in bounds)
+                or bounds[0] >= bounds[1]):
+            raise r.error(key, f"bounds = {bounds!r}: needs two finite numbers [low, high] with low < high")
+    else:
+        bounds = None
     if not isinstance(d, dict) or len(d) != 1:
-        raise r.error(key, f"must be a distribution, one of {{{kinds}}}, got {d!r}")
+        raise r.error(key, f"must be a distribution, one of {{{kinds}}} (and optionally bounds = [low, high]), "
+                           f"got {d!r}")
     (kind, args), = d.items()
     if kind not in DISTRIBUTIONS:
         raise r.error(key, f"unknown distribution {kind!r}; choose one of {', '.join(DISTRIBUTIONS)}")
     if not isinstance(args, list) or not args:
         raise r.error(key, f"{kind} needs a non-empty list, got {args!r}")
     if kind == "choice":
+        if bounds is not None:
+            raise r.error(key, "bounds apply to uniform, normal, loguniform and integers, not to choice")
         for v in args:
             _check_value(name, v, controller, key, r)
         return Distribution(kind, tuple(args))
+    named = [a for a in args if isinstance(a, str)]
+    if named:
+        if named != [STATION_KEEPING_LIMIT] or name != f"scenario.{CURRENT_SPEED}" or kind not in ("uniform", "loguniform"):
+            raise r.error(key, f"{kind} = {args!r}: the only named bound is \"{STATION_KEEPING_LIMIT}\", as the high "
+                               f"end of a uniform or loguniform scenario.{CURRENT_SPEED}")
+        if not isinstance(args[1], str):
+            raise r.error(key, f"{kind} = {args!r}: \"{STATION_KEEPING_LIMIT}\" is the high end")
+        return Distribution(kind, tuple(args), bounds)
     if len(args) != 2 or not all(_is_real(a) and math.isfinite(a) for a in args):
-        what = {"uniform": "[low, high]", "normal": "[mean, std]", "integers": "[low, high]"}[kind]
+        what = {"uniform": "[low, high]", "normal": "[mean, std]", "loguniform": "[low, high]",
+                "integers": "[low, high]"}[kind]
         raise r.error(key, f"{kind} needs two finite numbers {what}, got {args!r}")
     a, b = args
-    if kind in ("uniform", "integers") and a > b:
+    if kind in ("uniform", "integers", "loguniform") and a > b:
         raise r.error(key, f"{kind} = {args!r}: low > high")
+    if kind == "loguniform" and a <= 0:
+        raise r.error(key, f"loguniform = {args!r}: needs low > 0 (it is uniform in the logarithm)")
     if kind == "normal" and b < 0:
         raise r.error(key, f"normal = {args!r}: the standard deviation must be >= 0")
     if kind == "integers" and not all(isinstance(x, int) for x in args):
         raise r.error(key, f"integers = {args!r}: the bounds must be whole numbers")
     if kind != "integers" and _is_integer_parameter(name, controller):
         raise r.error(key, f"{name} takes whole numbers; use integers = [low, high] or choice = [...]")
+    if bounds is not None and kind in ("uniform", "loguniform", "integers") and (bounds[1] < a or bounds[0] > b):
+        raise r.error(key, f"bounds = {list(bounds)} exclude all of {kind} = {args!r}")
     if name.partition(".")[0] == "controller" and kind != "integers":
         # a scalar draw sets every channel; check that this parameter accepts a number at all
         _check_value(name, float(a), controller, key, r)
-    return Distribution(kind, (a, b))
+    return Distribution(kind, (a, b), None if bounds is None else tuple(float(x) for x in bounds))
+
+
+def _resolve_named_bounds(dists: dict, vehicle_text: str, vehicle_source: str, scenario_fields: dict, r) -> dict:
+    """Replace `STATION_KEEPING_LIMIT` by the nominal vehicle's station-keeping limit (m/s) in
+    the base scenario's current direction, at its set point's heading and depth."""
+    key = f"scenario.{CURRENT_SPEED}"
+    d = dists.get(key)
+    if d is None or not any(isinstance(a, str) for a in d.args):
+        return dists
+    from rovlab.model.vehicle import Vehicle
+    from rovlab.sim.holding import station_keeping_limit
+    from rovlab.sim.scenario import Scenario
+    from rovlab.vehicles.spec import parse_vehicle
+
+    vs, sha = parse_vehicle(vehicle_text, vehicle_source)
+    v = Vehicle.from_spec(vs, sha, vehicle_source)
+    sc = Scenario(**{k: (tuple(x) if isinstance(x, list) else x) for k, x in scenario_fields.items()
+                     if k in _scenario_fields()})
+    lim = station_keeping_limit(v, sc.current[1], sc.current[2], heading=float(sc.eta_ref[5]),
+                                depth=float(sc.eta_ref[2])).speed
+    if not lim > d.args[0]:
+        raise r.error(_key("monte_carlo", key), f"the station-keeping limit of {v.name} in this current's direction "
+                                                f"is {lim:.3g} m/s, not above the low end {d.args[0]!r}")
+    out = dict(dists)
+    out[key] = Distribution(d.kind, (d.args[0], float(lim)), d.bounds)
+    return out
 
 
 def _read_monte_carlo(data, controller: str, r: _Reader) -> tuple[dict, int, int]:
@@ -519,10 +664,11 @@ def _read_scenario(entry, overrides, controller_dt, r: _Reader) -> dict:
         raise r.error("scenario_overrides", "must be a table of Scenario fields")
     fields = _scenario_fields()
     for k in overrides:
-        if k not in fields and k != CURRENT_SPEED:
+        if k not in fields and k not in _EXTRA_SCENARIO:
             raise r.error(f"scenario_overrides.{k}", f"unknown scenario field; Scenario fields are "
-                                                     f"{', '.join(sorted(fields))} and {CURRENT_SPEED}")
+                                                     f"{', '.join(sorted(fields))}, and {' and '.join(_EXTRA_SCENARIO)}")
     over = dict(overrides)
+    record = over.pop(RECORD_EVERY, None)
     if controller_dt is not None:
         if not _is_real(controller_dt) or not controller_dt > 0:
             raise r.error("controller_dt", f"must be a number > 0 (s), got {controller_dt!r}")
@@ -541,7 +687,14 @@ def _read_scenario(entry, overrides, controller_dt, r: _Reader) -> dict:
         raise r.error(key, str(exc)) from None
     except (TypeError, ValueError) as exc:
         raise r.error("scenario_overrides", str(exc)) from None
+    if record is not None:
+        try:
+            record_steps(record, sc.dt)
+        except InputError as exc:
+            raise r.error(f"scenario_overrides.{RECORD_EVERY}", str(exc)) from None
+        record = float(record)
     r.base_scenario = sc
+    r.record_every = record
     return _plain(sc.to_dict())
 
 
@@ -626,6 +779,7 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         if oat:
             raise r.error("sweep.one_at_a_time", "applies to [grid] only, not to [monte_carlo]")
         dists, n, seed = _read_monte_carlo(raw["monte_carlo"], controller, r)
+        dists = _resolve_named_bounds(dists, vehicle_text, vehicle_source, scenario_fields, r)
         mode = "monte_carlo"
 
     names = list(grid or dists)
@@ -659,7 +813,7 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         source=str(p), controller=controller, scenario=scenario_entry, scenario_fields=scenario_fields,
         vehicle=raw.get("vehicle"), vehicle_source=vehicle_source, vehicle_text=vehicle_text,
         vehicle_sha256=sha, mode=mode, grid=grid, distributions=dists, n=n, seed=seed,
-        vehicle_name=vehicle_name, controller_params=_plain(dict(fixed)),
+        vehicle_name=vehicle_name, controller_params=_plain(dict(fixed)), record_every=r.record_every,
         # TOML dates have no JSON form; their text is what identifies them
         entries=json.loads(json.dumps(_plain(entries), default=str)),
     )
@@ -675,8 +829,10 @@ def check_cases(spec: SweepSpec, *, available: int | None = None) -> None:
       where a case sets both;
     * each case's scenario, built as the case builds it (`SweepSpec.case_scenario`);
     * each perturbation factor (a finite number > 0);
-    * the memory of each distinct run (`rovlab.sim.simulate.check_size`: every step is recorded)
-      and of the client's summary of all cases (`CLIENT_BYTES_PER_CASE` each), against the
+    * each case's record interval (``record_every``, s) against its step: a whole multiple of
+      ``dt`` (`record_steps`);
+    * the memory of each distinct run (`rovlab.sim.simulate.check_size`: every step is recorded,
+      or one every ``record_every`` seconds) and of the client's summary of all cases (`CLIENT_BYTES_PER_CASE` each), against the
       memory available here (or ``available`` bytes);
     * the integration step of each distinct (added mass, damping, dt) against the fastest mode
       of the perturbed vehicle (`rovlab.sim.simulate.check_step`).
@@ -739,8 +895,8 @@ def _check_cases(spec: SweepSpec, r: _Reader, *, available: int | None = None) -
         # the case's scenario as it will be built, once per distinct combination of its values
         scen = {k: v for k, v in params.items() if k.startswith("scenario.")}
         tag = json.dumps(scen, sort_keys=True, default=str)
-        sc = seen_scen.get(tag)
-        if sc is None:
+        seen = seen_scen.get(tag)
+        if seen is None:
             keys = ", ".join(f"{k} = {_plain(v)!r}" for k, v in scen.items())
             where = _key(section, next(iter(scen))) if scen else "scenario"
             try:
@@ -749,26 +905,37 @@ def _check_cases(spec: SweepSpec, r: _Reader, *, available: int | None = None) -
                 raise r.error(where, f"case {case.case_id} ({keys}): {exc}") from None
             except (TypeError, ValueError) as exc:
                 raise r.error(where, f"case {case.case_id} ({keys}): {exc}") from None
-            seen_scen[tag] = sc
+            # the record interval against the case's own step (a swept dt, a swept interval)
+            try:
+                k = spec.case_record_steps(params, sc)
+            except InputError as exc:
+                swept = f"scenario.{RECORD_EVERY}" in params
+                at = _key(section, f"scenario.{RECORD_EVERY}") if swept else f"scenario_overrides.{RECORD_EVERY}"
+                raise r.error(at, f"case {case.case_id}" + (f" ({keys})" if keys else "") + f": {exc}") from None
+            seen = seen_scen[tag] = (sc, k)
+        sc = seen[0]
         factors = (params.get("vehicle.added_mass", 1.0), params.get("vehicle.damping", 1.0))
         step_combos.setdefault((factors, sc.dt), case.case_id)
     # sizes and steps: on the vehicle the cases run on
     vehicle = r.vehicle
     sized = set()
-    for tag, sc in seen_scen.items():
-        shape = (sc.n_steps, sc.n_samples, sc.substeps, bool(sc.tether))
+    for tag, (sc, k) in seen_scen.items():
+        shape = (sc.n_steps, sc.n_samples, sc.substeps, bool(sc.tether), k)
         if shape in sized:
             continue
         sized.add(shape)
         try:
-            check_size(vehicle, sc, available=available, suggest_record=False)
+            check_size(vehicle, sc, k, available=available, suggest_record=False)
         except InputError as exc:
             scen = json.loads(tag)
             where = _key(section, next(iter(scen))) if scen else "scenario"
             first = next(c.case_id for c in cases if json.dumps({k: v for k, v in c.params.items()
                                                                  if k.startswith("scenario.")},
                                                                 sort_keys=True, default=str) == tag)
-            raise r.error(where, f"case {first}: {exc}; each case keeps every step of its run") from None
+            kept = ("each case keeps every step of its run (record fewer with record_every = S in "
+                    "[scenario_overrides]: seconds, a whole multiple of dt)" if k == 1 else
+                    f"each case keeps one sample every {k} steps of its run (record_every)")
+            raise r.error(where, f"case {first}: {exc}; {kept}") from None
     combos = list(step_combos.items())
     if len(combos) > MAX_STEP_CHECKS:
         a = min(f[0] for (f, _), _ in combos)
