@@ -131,7 +131,7 @@ def _channels(t, y, ref, mem, cpar, out):
             out[int(cpar[3 + k])] = u[k]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _law_step(code, t, y, ref, mem, cpar, out):
     if code == 0:
         open_loop_kernel_step(t, y, ref, mem, cpar, out)
@@ -141,7 +141,7 @@ def _law_step(code, t, y, ref, mem, cpar, out):
         _channels(t, y, ref, mem, cpar, out)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def controller_kernel_step(code, t, y, ref, mem, cpar, out):
     """Run compiled law ``code`` (see `KERNEL_CODES`, `REFERENCE`) for one sample."""
     if code >= REFERENCE:

@@ -37,7 +37,7 @@ from rovlab.kinematics import rzyx, tzyx
 N_PARAMS = 32
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pd_kernel_step(t, y, ref, mem, cpar, out):
     """Compiled PD(+I) law; cpar = [K_p (6); K_d (6); K_i (6); zone (6); I_max (6); dt; frame],
     mem[0:6] the integral of the pose error (NED, or body for frame = 1)."""

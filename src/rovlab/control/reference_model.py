@@ -41,7 +41,7 @@ N_PARAMS = 25
 N_MEMORY = 13
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reference_kernel_step(y, ref, mem, cpar, out):
     """`ReferenceFiltered.step`'s reference for a compiled law: ``out`` (12,) is ``ref`` with the
     channels' pose replaced by the model's path and their velocity reference by its body velocity.
@@ -74,7 +74,7 @@ def reference_kernel_step(y, ref, mem, cpar, out):
     _add_path_velocity(y, mem, cpar, out)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add_path_velocity(y, mem, cpar, out):
     """out[channels] += J(eta)^-1 eta_d_dot: R^T on the linear part, T_Theta^-1 on the angles."""
     cph, sph = np.cos(y[9]), np.sin(y[9])

@@ -154,7 +154,7 @@ def _clip_into(cmd, p, out):
             out[i, b] = c
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def batch_rhs(x, cmd, d, p, xdot, w):
     """f(x, u, d) of every lane (`rovlab.model.kernel.vehicle_rhs`, the same arithmetic).
 

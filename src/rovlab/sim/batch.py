@@ -514,7 +514,7 @@ def _assemble(vehicles, controllers, scenarios, rec, rec_samples, XR, CMDR, UCR,
         "compiled_loop": 1, "batched": 1,
     }
     ds = xr.Dataset(data_vars=data, coords=coords, attrs=attrs)
-    return BatchResult(ds, tuple(vehicles), tuple(scenarios), tuple(controllers))
+    return BatchResult(ds, tuple(vehicles), tuple(scenarios), tuple(controllers), groups)
 
 
 @dataclass(frozen=True, eq=False)
@@ -531,6 +531,9 @@ class BatchResult:
     vehicles: tuple
     scenarios: tuple
     controllers: tuple
+    #: {group: (values (B, T, k), labels, units)}: the arrays the dataset was built from, which
+    #: `result` slices directly (an xarray selection per vehicle costs milliseconds)
+    groups: dict = None
 
     @property
     def n_vehicles(self) -> int:
@@ -548,26 +551,35 @@ class BatchResult:
 
         if isinstance(b, bool) or not isinstance(b, (int, np.integer)) or not 0 <= b < self.n_vehicles:
             raise InputError(f"BatchResult.result: vehicle index {b!r} outside 0 .. {self.n_vehicles - 1}")
-        ds = self.dataset.isel(vehicle=int(b))
+        b = int(b)
+        ds = self.dataset
         skip = set()
         if not self.scenarios[b].tether:
             skip.add("tether")
         if self.controllers[b].output_kind != "tau_c":
             skip.add("tau_c")
+        X = self.groups["state"][0][b]
         # a diverged vehicle: its record up to the divergence (a SimResult holds finite numbers)
-        keep = np.isfinite(ds["state"].values).all(axis=1)
+        keep = np.isfinite(X).all(axis=1)
         rows = slice(None) if keep.all() else slice(0, int(np.argmin(keep)))
-        groups = {}
-        for g in [k for k in ds.data_vars if ds[k].ndim == 2 and k not in skip]:
-            dim = f"{g}_signal"
-            groups[g] = SignalGroup(g, ds[g].values[rows], tuple(str(s) for s in ds[dim].values),
-                                    tuple(str(s) for s in ds[f"{g}_units"].values))
+        groups = {g: SignalGroup(g, vals[b][rows], tuple(labels), tuple(units))
+                  for g, (vals, labels, units) in self.groups.items() if g not in skip}
+        meta = self.__dict__.get("_meta")
+        if meta is None:
+            # the per-vehicle columns once (an xarray lookup per vehicle costs more than its record)
+            meta = {k: ds[k].values for k in ("time", "saturated_samples", "first_saturation_time", "diverged_time",
+                                                "diverged_signal")}
+            object.__setattr__(self, "_meta", meta)
+        time = meta["time"]
+        nsat = int(meta["saturated_samples"][b])
+        first = float(meta["first_saturation_time"][b])
+        div_t = float(meta["diverged_time"][b])
+        div_s = str(meta["diverged_signal"][b])
         v, sc = self.vehicles[b], self.scenarios[b]
-        nsat = int(ds["saturated_samples"])
         events = []
         if nsat:
             events.append(f"thrust saturated in {nsat} of {self.dataset.attrs['controller_samples']} samples "
-                          f"(first at t = {float(ds['first_saturation_time']):.3f} s)")
+                          f"(first at t = {first:.3f} s)")
         prov = {"rovlab_version": rovlab.__version__, "vehicle_name": v.name, "vehicle_sha256": v.sha256,
                 "vehicle_source": v.source, "thruster_model": v.thruster_model,
                 "controller": getattr(self.controllers[b], "name", "controller"), "scenario": sc.name,
@@ -577,10 +589,9 @@ class BatchResult:
                 "record_every": int(self.dataset.attrs["record_every"]),
                 "record_interval": float(self.dataset.attrs["record_interval"]),
                 "scenario_json": json.dumps(sc.to_dict(), sort_keys=True)}
-        if np.isfinite(float(ds["diverged_time"])):
-            events.append(f"diverged at t = {float(ds['diverged_time']):.4g} s ({ds['diverged_signal'].item()}); "
-                          "the record stops there")
-        return SimResult(time=ds["time"].values[rows], groups=groups, provenance=prov, events=tuple(events))
+        if np.isfinite(div_t):
+            events.append(f"diverged at t = {div_t:.4g} s ({div_s}); the record stops there")
+        return SimResult(time=time[rows], groups=groups, provenance=prov, events=tuple(events))
 
 
 # ------------------------------------------------------------------ stepping from outside

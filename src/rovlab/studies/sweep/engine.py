@@ -87,7 +87,10 @@ def _nominal_vehicle(spec: SweepSpec):
         from rovlab.vehicles.spec import parse_vehicle
 
         vs, sha = parse_vehicle(spec.vehicle_text, spec.vehicle_source)
-        v = _VEHICLES[key] = Vehicle.from_spec(vs, sha, spec.vehicle_source)
+        v = Vehicle.from_spec(vs, sha, spec.vehicle_source)
+        if spec.vehicle_changes:
+            v = v.with_fields(spec.vehicle_changes)
+        _VEHICLES[key] = v
     return v
 
 
@@ -374,6 +377,20 @@ def run_cases(spec: SweepSpec, cases: list[Case]) -> list[dict]:
     return [records[c.case_id] for c in cases]
 
 
+def _batchable(spec, cases: list[Case]) -> bool:
+    """Whether the cases' controller runs compiled (then a task's cases run as one batch): its
+    design for the first case, tried here once."""
+    from rovlab.control.kernels import kernel_of
+
+    if isinstance(spec, FunctionSweep) or not cases:
+        return False
+    try:
+        ctrl_params, sc, _ = case_inputs(spec, cases[0].params)
+        return kernel_of(_controller(spec, sc.controller_dt, ctrl_params)) is not None
+    except Exception:  # noqa: BLE001 - the case itself will report what is wrong with it
+        return False
+
+
 def _case_header(spec: SweepSpec, case: Case) -> dict:
     return {"case_id": case.case_id, "params": _plain(case.params),
             "vehicle": {"name": spec.vehicle_name, "sha256": spec.vehicle_sha256, "file": spec.vehicle or "rrc_rov2"},
@@ -415,7 +432,6 @@ def _run_group(spec: SweepSpec, group: list, k_rec: int, records: dict) -> None:
             rec.pop("metrics", None)
             rec["status"], rec["error"] = "failed", _failure(exc)
         rec["seconds"] = prep + share + time.perf_counter() - t1
-        rec["batched"] = len(group)
         records[c.case_id] = rec
 
 
@@ -477,8 +493,11 @@ def _dask_client(scheduler: str | None, workers: int | None):
 
     if scheduler is None:
         try:
+            # one numba thread per worker process: the workers are the parallelism (a batched
+            # case group would otherwise start a thread per core in every worker)
             cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0")  # no fixed port: 8787 may be taken
+                                   dashboard_address=":0",  # no fixed port: 8787 may be taken
+                                   env={"NUMBA_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE"})
         except Exception as exc:  # noqa: BLE001 - whatever stops it, the user needs the reason
             raise RovlabError(f"could not start a local dask cluster: {type(exc).__name__}: {exc}") from None
         try:
@@ -518,12 +537,18 @@ def _run_on_cluster(client, spec: SweepSpec, pending: list[Case], write: Callabl
     resubmits: defaultdict = defaultdict(int)
     slots = max(1, sum(client.nthreads().values()))
 
+    batched = _batchable(spec, pending)
+
     def batch_size() -> int:
+        tail = math.ceil(len(queue) / (BATCHES_PER_WORKER * slots))
+        if batched:
+            # the cases of a task run as one batch of the compiled closed loop (`run_cases`), whose
+            # cost per case falls with the batch: as large as keeps every worker busy to the end
+            return max(1, min(tail, MAX_BATCH))
         if not warm_times:
             return 1
         t_case = statistics.median(warm_times[-200:])
         size = math.ceil(batch_seconds / max(t_case, 1e-6))
-        tail = math.ceil(len(queue) / (BATCHES_PER_WORKER * slots))
         return max(1, min(size, tail, MAX_BATCH))
 
     def _ids(batch: list[Case]) -> tuple:

@@ -67,7 +67,7 @@ MAX_STEP_CHECKS = 200
 #: sweep folder is not resumed with differently numbered cases
 SPEC_FORMAT = 1
 
-_TOP_LEVEL = ("vehicle", "controller", "controller_dt", "controller_params", "scenario", "scenario_overrides",
+_TOP_LEVEL = ("vehicle", "vehicle_changes", "controller", "controller_dt", "controller_params", "scenario", "scenario_overrides",
               "grid", "monte_carlo", "sweep")
 _SWEEP_KEYS = ("one_at_a_time",)
 
@@ -77,6 +77,12 @@ def _scenario_fields() -> dict[str, dataclasses.Field]:
 
     # meta is free-form provenance, not something a simulation responds to
     return {f.name: f for f in dataclasses.fields(Scenario) if f.name != "meta"}
+
+
+def _default_of(f: dataclasses.Field):
+    if f.default is not dataclasses.MISSING:
+        return f.default if f.default is not None else ()
+    return f.default_factory() if f.default_factory is not dataclasses.MISSING else None
 
 
 def _is_real(v) -> bool:
@@ -277,6 +283,9 @@ class SweepSpec:
     seed: int | None = None
     entries: dict = field(default_factory=dict, repr=False)
     record_every: float | None = None
+    #: ``[vehicle_changes]``: vehicle-file fields set for every case (`Vehicle.with_fields`, so the
+    #: file's rules check them), e.g. another reading of a value the file assumes
+    vehicle_changes: dict = field(default_factory=dict)
 
     @property
     def parameters(self) -> tuple[str, ...]:
@@ -421,6 +430,16 @@ def _check_parameter_name(name: str, controller: str, section: str, r: _Reader) 
                                f"(its parameters: {listed})")
     elif ns == "scenario":
         fields = _scenario_fields()
+        field_name, dot, index = pname.partition(".")
+        if dot:
+            # one entry of a list field: scenario.boat_drift.0, scenario.eta_ref.5
+            if field_name not in fields or not isinstance(_default_of(fields[field_name]), tuple):
+                raise r.error(key, f"{field_name!r} is not a list field of the Scenario; an entry is "
+                                   "scenario.<list field>.<index> (boat_drift, eta_ref, nu_ref, current, "
+                                   "external_wrench, noise_std, x0, eta_ref0)")
+            if not index.isdigit():
+                raise r.error(key, f"{index!r} is not an index (0, 1, ...) of scenario.{field_name}")
+            return
         if pname not in fields and pname not in _EXTRA_SCENARIO:
             raise r.error(key, f"unknown scenario field {pname!r}; Scenario fields are "
                                f"{', '.join(sorted(fields))}, and {' and '.join(_EXTRA_SCENARIO)}")
@@ -485,6 +504,18 @@ def _with_scenario_values(base, fields: dict):
     (lists as tuples), ``current_speed`` replacing the current's speed (attack and sideslip
     kept).  Raises InputError naming the field a value is refused by."""
     fields = {k: (tuple(v) if isinstance(v, list) else v) for k, v in fields.items()}
+    entries = {k: fields.pop(k) for k in [k for k in fields if "." in k]}
+    for k, v in entries.items():
+        name, _, index = k.partition(".")
+        cur = fields.get(name, getattr(base, name))
+        if cur is None and name in ("x0", "eta_ref0"):
+            cur = (0.0,) * (12 if name == "x0" else 6)
+        cur = list(cur)
+        i = int(index)
+        if i >= len(cur):
+            raise InputError(f"scenario.{k}: index {i} beyond the {len(cur)} entries of scenario.{name}")
+        cur[i] = v
+        fields[name] = tuple(cur)
     fields.pop(RECORD_EVERY, None)  # the simulation's, not the scenario's (`SweepSpec.case_record_steps`)
     speed = fields.pop(CURRENT_SPEED, None)
     if speed is not None and (not _is_real(speed) or not math.isfinite(speed)):
@@ -573,22 +604,23 @@ def _read_distribution(name: str, d, controller: str, r: _Reader) -> Distributio
     return Distribution(kind, (a, b), None if bounds is None else tuple(float(x) for x in bounds))
 
 
-def _resolve_named_bounds(dists: dict, vehicle_text: str, vehicle_source: str, scenario_fields: dict, r) -> dict:
+def _resolve_named_bounds(dists: dict, v, scenario_fields: dict, r) -> dict:
     """Replace `STATION_KEEPING_LIMIT` by the nominal vehicle's station-keeping limit (m/s) in
-    the base scenario's current direction, at its set point's heading and depth."""
+    the base scenario's current direction, at its set point's heading and depth (with the
+    tether's static pull when the scenario has the tether)."""
     key = f"scenario.{CURRENT_SPEED}"
     d = dists.get(key)
     if d is None or not any(isinstance(a, str) for a in d.args):
         return dists
-    from rovlab.model.vehicle import Vehicle
     from rovlab.sim.holding import station_keeping_limit
     from rovlab.sim.scenario import Scenario
-    from rovlab.vehicles.spec import parse_vehicle
 
-    vs, sha = parse_vehicle(vehicle_text, vehicle_source)
-    v = Vehicle.from_spec(vs, sha, vehicle_source)
     sc = Scenario(**{k: (tuple(x) if isinstance(x, list) else x) for k, x in scenario_fields.items()
                      if k in _scenario_fields()})
+    if sc.tether and sc.tether_model == "fit":
+        from rovlab.sim.tether import with_tether
+
+        v = with_tether(v)  # the tether's static pull (boat overhead) is part of what is held
     lim = station_keeping_limit(v, sc.current[1], sc.current[2], heading=float(sc.eta_ref[5]),
                                 depth=float(sc.eta_ref[2])).speed
     if not lim > d.args[0]:
@@ -761,6 +793,16 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
     # the vehicle and the scenario first: per-channel values are checked against the vehicle's
     # controlled DOFs, scenario values by building the base scenario with them
     vehicle_source, vehicle_text, sha, vehicle_name = _read_vehicle(raw.get("vehicle"), r)
+    changes = raw.get("vehicle_changes", {})
+    if not isinstance(changes, dict):
+        raise r.error("vehicle_changes", "must be a table of vehicle-file fields (dotted paths) and values")
+    changes = _flatten(changes, "vehicle_changes", r, leaf=lambda v: True) if changes else {}
+    if changes:
+        try:
+            changed = r.vehicle.with_fields(changes)
+        except RovlabError as exc:
+            raise r.error("vehicle_changes", str(exc)) from None
+        r.vehicle, r.n_channels, sha = changed, changed.channels.n, changed.sha256
     scenario_entry = raw.get("scenario", "station-keeping-step")
     scenario_fields = _read_scenario(scenario_entry, raw.get("scenario_overrides", {}),
                                      raw.get("controller_dt"), r)
@@ -779,7 +821,7 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         if oat:
             raise r.error("sweep.one_at_a_time", "applies to [grid] only, not to [monte_carlo]")
         dists, n, seed = _read_monte_carlo(raw["monte_carlo"], controller, r)
-        dists = _resolve_named_bounds(dists, vehicle_text, vehicle_source, scenario_fields, r)
+        dists = _resolve_named_bounds(dists, r.vehicle, scenario_fields, r)
         mode = "monte_carlo"
 
     names = list(grid or dists)
@@ -814,6 +856,7 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         vehicle=raw.get("vehicle"), vehicle_source=vehicle_source, vehicle_text=vehicle_text,
         vehicle_sha256=sha, mode=mode, grid=grid, distributions=dists, n=n, seed=seed,
         vehicle_name=vehicle_name, controller_params=_plain(dict(fixed)), record_every=r.record_every,
+        vehicle_changes=_plain(changes),
         # TOML dates have no JSON form; their text is what identifies them
         entries=json.loads(json.dumps(_plain(entries), default=str)),
     )
@@ -863,6 +906,8 @@ def _check_cases(spec: SweepSpec, r: _Reader, *, available: int | None = None) -
     if r.vehicle is None or r.base_scenario is None:  # check_cases called on a spec object
         vs, vsha = parse_vehicle(spec.vehicle_text, spec.vehicle_source)
         r.vehicle = Vehicle.from_spec(vs, vsha, spec.vehicle_source)
+        if spec.vehicle_changes:
+            r.vehicle = r.vehicle.with_fields(spec.vehicle_changes)
         r.n_channels = r.vehicle.channels.n
         r.base_scenario = spec.base_scenario()
     base = r.base_scenario
