@@ -131,7 +131,10 @@ PEAK_SCRIPT = textwrap.dedent("""
     m = performance_metrics(r, v)
     print(json.dumps({"seconds": time.perf_counter() - t0, "rows": r.n_time, "steps": sc.n_steps,
                       "full_record_bytes": simulation_size(v, sc, 1).result_bytes, "stable": m["stable"],
-                      "maxrss_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+                      # VmHWM, the peak of this process's own memory: ru_maxrss keeps across exec the
+                      # peak of the process that forked it (the test runner), which may be larger
+                      "maxrss_kib": next(int(l.split()[1]) for l in open("/proc/self/status")
+                                         if l.startswith("VmHWM:"))}))
 """)
 
 

@@ -401,10 +401,24 @@ def main(argv: Optional[list[str]] = None) -> int:
 
 
 def _interrupted(interrupts: _Interrupts) -> int:
-    """Print the interrupt's one line; its exit status."""
+    """Print the interrupt's one line; its exit status.
+
+    In the command's own process the process then ends at once (`os._exit`): the command has
+    unwound and cleaned up, and the interpreter's finalisation after an interrupt can abort in a
+    library's thread (measured: "Fatal Python error: PyThreadState_Get" from a native thread of a
+    compilation the interrupt cut short, exit -6 instead of 130).
+    """
     interrupts.settle()
     line, rc = _interrupt_line()
     err_console.print(line, markup=False, highlight=False)
+    if interrupts.watchdog:
+        interrupts.done = True
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(rc)
     return rc
 
 
