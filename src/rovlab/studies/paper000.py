@@ -54,6 +54,13 @@ def velocity_setpoint(vehicle) -> tuple:
     idx = list(plant.channels.dofs)
     pick = [i for i in idx if i in (0, 1)] or [i for i in idx if i < 3] or [idx[-1]]
     speed = VELOCITY_FRACTION * min(float(v[idx.index(i)]) for i in pick)
+    if not np.isfinite(speed):
+        from rovlab.errors import InputError
+        from rovlab.signals import ETA_NAMES
+
+        raise InputError(f"{vehicle.name}: no damping in {', '.join(ETA_NAMES[i] for i in pick)} (damping.linear and "
+                         "damping.quadratic are zero there), so the thrust gives no top speed to set paper 000's "
+                         "velocity step from; give the vehicle file its damping")
     out = [0.0] * 6
     for i in pick:
         out[i] = speed
