@@ -15,6 +15,7 @@ import numpy as np
 from rovlab.errors import InputError, RovlabError
 from rovlab.model.current import current_velocity_ned
 from rovlab.sim.distributions import Randomization, parse_randomization, scenario_fields
+from rovlab.signals import dof_index
 
 #: tasks and their defaults, documented in docs/gym.md
 TASKS = ("station_keeping", "tracking")
@@ -24,6 +25,8 @@ ACTIONS = ("thrust", "tau")
 #: 2 cores it keeps the 1024-vehicle vector environment above 5e5 steps/s (docs/gym.md)
 CONTROL_DT = 0.05
 EPISODE_SECONDS = 30.0
+#: what the entries of ``setpoint_range`` offset: the pose DOFs a set point moves
+SETPOINT_NAMES = ("x", "y", "z", "psi")
 #: half-widths of the uniform set-point draw about the start pose: x, y, z (m, NED), psi (rad)
 SETPOINT_RANGE = (1.0, 1.0, 0.5, math.pi / 4)
 MAX_DISTANCE = 3.0
@@ -170,8 +173,8 @@ class Core:
         self.n = v.n_thrusters
         self.dofs = v.channels.index
         ctrl = set(int(i) for i in self.dofs)
-        # set-point offsets only where the vehicle acts (x, y, z, psi -> DOFs 0, 1, 2, 5)
-        self.setpoint_range = sr * np.array([i in ctrl for i in (0, 1, 2, 5)], float)
+        # set-point offsets (the entries of setpoint_range, by name) only in the DOFs the vehicle controls
+        self.setpoint_range = sr * np.array([dof_index(n) in ctrl for n in SETPOINT_NAMES], float)
 
         # randomisation: the task's scenario draws, the caller's on top (None removes a key)
         spec = default_randomization(task, self.tether)

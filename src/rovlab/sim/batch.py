@@ -82,6 +82,40 @@ def _scenario_rows(SC, ts, REF, D):
             D[5 + i, b] = SC[25 + i, b]
 
 
+@njit(cache=True, inline="always")
+def _commands(U, TPINV, TAU, c, CMD):
+    """Thrust demands of chunk ``c``'s lanes: generalised forces through the pseudo-inverse where
+    ``TAU[c, b]``, else the commands as they are."""
+    n, L = CMD.shape
+    for i in range(n):
+        for b in range(L):
+            if TAU[c, b]:
+                acc = 0.0
+                for k in range(6):
+                    acc += TPINV[c, i, k, b] * U[k, b]
+                CMD[i, b] = acc
+            else:
+                CMD[i, b] = U[i, b]
+
+
+@njit(cache=True, inline="always")
+def _step_lanes(x, CMD, D, p, h, K, xt, w, xn, k, bounds, status):
+    """One RK4 step of every lane into ``x``; a lane's first non-finite or out-of-bounds state is
+    recorded in ``status`` as step * 1000 + 1 + signal (`rovlab.sim.simulate` BOUNDS)."""
+    nx, L = x.shape
+    batch_rk4(x, CMD, D, p, h, K, xt, w, xn)
+    for b in range(L):
+        if status[b] == 0:
+            for i in range(nx):
+                v = xn[i, b]
+                if not np.isfinite(v) or (i < 12 and abs(v) > bounds[i]):
+                    status[b] = k * 1000 + i + 1
+                    break
+    for i in range(nx):
+        for b in range(L):
+            x[i, b] = xn[i, b]
+
+
 @njit(cache=True, parallel=True)
 def _run_block(X, P, SC, CODES, MEM, CPAR, TPINV, TAU, NOISE, s0, m, nsub, h, cdt, bounds,
                rec_steps, j0, rec_samples, q0, XR, CMDR, UCR, REFR, DISR, NSAT, FIRST_SAT, STATUS):
@@ -116,15 +150,7 @@ def _run_block(X, P, SC, CODES, MEM, CPAR, TPINV, TAU, NOISE, s0, m, nsub, h, cd
                 for b in range(L):
                     Y[i, b] = x[i, b] + (NOISE[c, s, i, b] if has_noise else 0.0)
             controller_batch_step(CODES[c], (s0 + s) * nsub * h, Y, REF, mem, cpar, UC, col)
-            for i in range(n):
-                for b in range(L):
-                    if TAU[c, b]:
-                        acc = 0.0
-                        for k in range(6):
-                            acc += TPINV[c, i, k, b] * UC[k, b]
-                        CMD[i, b] = acc
-                    else:
-                        CMD[i, b] = UC[i, b]
+            _commands(UC, TPINV, TAU, c, CMD)
             for b in range(L):
                 sat = False
                 for i in range(n):
@@ -146,18 +172,8 @@ def _run_block(X, P, SC, CODES, MEM, CPAR, TPINV, TAU, NOISE, s0, m, nsub, h, cd
                         DISR[c, q, i, b] = D[i, b]
                 q += 1
             for sub in range(nsub):
-                batch_rk4(x, CMD, D, p, h, K, xt, w, xn)
                 k = sg * nsub + sub + 1
-                for b in range(L):
-                    if STATUS[c, b] == 0:
-                        for i in range(nx):
-                            v = xn[i, b]
-                            if not np.isfinite(v) or (i < 12 and abs(v) > bounds[i]):
-                                STATUS[c, b] = k * 1000 + i + 1
-                                break
-                for i in range(nx):
-                    for b in range(L):
-                        x[i, b] = xn[i, b]
+                _step_lanes(x, CMD, D, p, h, K, xt, w, xn, k, bounds, STATUS[c])
                 if j < nrec and rec_steps[j] == k:
                     for i in range(nx):
                         for b in range(L):
@@ -596,9 +612,9 @@ class BatchResult:
 
 # ------------------------------------------------------------------ stepping from outside
 @njit(cache=True, parallel=True)
-def _advance(X, P, SC, U, TPINV, tau_in, s, nsub, h, cdt, bounds, STATUS, NSAT):
+def _advance(X, P, SC, U, TPINV, TAU, s, nsub, h, cdt, bounds, STATUS, NSAT):
     """One controller sample of every chunk with the commands ``U`` (C, m, L) held: thrust
-    demands, or generalised forces mapped by the pseudo-inverse when ``tau_in``."""
+    demands, or generalised forces mapped by the pseudo-inverse where ``TAU`` (C, L)."""
     C, nx, L = X.shape
     n = P.T.shape[2]
     for c in prange(C):
@@ -612,33 +628,13 @@ def _advance(X, P, SC, U, TPINV, tau_in, s, nsub, h, cdt, bounds, STATUS, NSAT):
         D = np.empty((D_SIZE, L))
         CMD = np.empty((n, L))
         _scenario_rows(SC[c], s * cdt, REF, D)
-        u = U[c]
-        for i in range(n):
-            for b in range(L):
-                if tau_in:
-                    acc = 0.0
-                    for k in range(6):
-                        acc += TPINV[c, i, k, b] * u[k, b]
-                    CMD[i, b] = acc
-                else:
-                    CMD[i, b] = u[i, b]
+        _commands(U[c], TPINV, TAU, c, CMD)
         for b in range(L):
             for i in range(n):
                 if CMD[i, b] > p.f_max[i, b] or CMD[i, b] < p.f_min[i, b]:
                     NSAT[c, b] += 1
         for sub in range(nsub):
-            batch_rk4(x, CMD, D, p, h, K, xt, w, xn)
-            k = s * nsub + sub + 1
-            for b in range(L):
-                if STATUS[c, b] == 0:
-                    for i in range(nx):
-                        v = xn[i, b]
-                        if not np.isfinite(v) or (i < 12 and abs(v) > bounds[i]):
-                            STATUS[c, b] = k * 1000 + i + 1
-                            break
-            for i in range(nx):
-                for b in range(L):
-                    x[i, b] = xn[i, b]
+            _step_lanes(x, CMD, D, p, h, K, xt, w, xn, s * nsub + sub + 1, bounds, STATUS[c])
 
 
 class BatchPlant:
@@ -684,6 +680,8 @@ class BatchPlant:
         self._idx = np.minimum(np.arange(self._C * self.L), B - 1)
         self._TPINV = (self._lanes([clip_allocator(v).pseudo_inverse for v in vehicles]) if command == "tau"
                        else np.zeros((self._C, 1, 1, self.L)))
+        # every lane commands the same kind (`_commands` takes a flag per lane, as simulate_batch)
+        self._TAU = np.full((self._C, self.L), command == "tau")
         x0 = [sc.initial_state(self.n_states) for sc in scenarios]
         self._SC = self._lanes([_scenario_table(sc, x) for sc, x in zip(scenarios, x0)])
         sc0 = scenarios[0]
@@ -740,7 +738,7 @@ class BatchPlant:
         if U.shape != (self.B, self.n_commands):
             raise InputError(f"BatchPlant.step: commands of shape {U.shape}; needs ({self.B}, {self.n_commands})")
         s = int(self.samples.max()) if self.B else 0
-        _advance(self._X, self._P, self._SC, self._to_lanes(U), self._TPINV, self.command == "tau", s,
+        _advance(self._X, self._P, self._SC, self._to_lanes(U), self._TPINV, self._TAU, s,
                  self.substeps, self.dt, self.controller_dt, BOUNDS, self._status, self._nsat)
         self.samples += 1
         return self.states

@@ -189,6 +189,19 @@ def _finite(obj):
     return obj
 
 
+def _case_run(spec: SweepSpec, case: Case):
+    """(plant, controller, scenario, record steps) of a case: the design on the nominal vehicle,
+    the simulation on the vehicle with the tether fit (scenario ``tether`` with the fit) and the
+    case's added-mass and damping factors."""
+    ctrl_params, sc, factors = case_inputs(spec, case.params)
+    plant = _tethered_vehicle(spec) if sc.tether and sc.tether_model == "fit" else _nominal_vehicle(spec)
+    if factors["added_mass"] != 1.0 or factors["damping"] != 1.0:
+        plant = plant.perturbed(**factors)
+    ctrl = _controller(spec, sc.controller_dt, ctrl_params)
+    # checked with the spec (`check_cases`): a whole multiple of the case's step
+    return plant, ctrl, sc, spec.case_record_steps(case.params, sc)
+
+
 def run_case(spec: SweepSpec, case: Case) -> dict:
     """Simulate one case and return its record (the content of ``cases/<case_id>.json``).
 
@@ -216,13 +229,8 @@ def run_case(spec: SweepSpec, case: Case) -> dict:
     t0 = time.perf_counter()
     rec = _case_header(spec, case)
     try:
-        ctrl_params, sc, factors = case_inputs(spec, case.params)
-        plant = _tethered_vehicle(spec) if sc.tether and sc.tether_model == "fit" else _nominal_vehicle(spec)
-        if factors["added_mass"] != 1.0 or factors["damping"] != 1.0:
-            plant = plant.perturbed(**factors)
-        ctrl = _controller(spec, sc.controller_dt, ctrl_params)
-        # checked with the spec (`check_cases`): a whole multiple of the case's step
-        result = simulate(plant, ctrl, sc, record_every=spec.case_record_steps(case.params, sc))
+        plant, ctrl, sc, k = _case_run(spec, case)
+        result = simulate(plant, ctrl, sc, record_every=k)
         loop = PRESETS[spec.controller].loop
         rec["metrics"] = _plain(_finite(performance_metrics(result, plant, loop=loop,
                                                             holding=_holding(plant, sc, loop))))
@@ -354,12 +362,7 @@ def run_cases(spec: SweepSpec, cases: list[Case]) -> list[dict]:
         t0 = time.perf_counter()
         rec = _case_header(spec, c)
         try:
-            ctrl_params, sc, factors = case_inputs(spec, c.params)
-            plant = _tethered_vehicle(spec) if sc.tether and sc.tether_model == "fit" else _nominal_vehicle(spec)
-            if factors["added_mass"] != 1.0 or factors["damping"] != 1.0:
-                plant = plant.perturbed(**factors)
-            ctrl = _controller(spec, sc.controller_dt, ctrl_params)
-            k = spec.case_record_steps(c.params, sc)
+            plant, ctrl, sc, k = _case_run(spec, c)
         except Exception as exc:  # noqa: BLE001 - a failed case is a result
             rec["status"], rec["error"] = "failed", _failure(exc)
             rec["seconds"] = time.perf_counter() - t0
