@@ -84,6 +84,13 @@ def holding_demand(vehicle, scenario, *, eta=None, tilt_limit_deg: float = TILT_
     Evaluated at the end of the scenario's disturbances (the boat at its final drift), at rest at
     ``eta`` (default the scenario's set point; a velocity loop holding nu = 0 stays at its start).
     """
+    return _holding_demand(vehicle, scenario, eta, tilt_limit_deg, margin, channel_data(vehicle, vehicle.channels))
+
+
+def _holding_demand(vehicle, scenario, eta, tilt_limit_deg, margin, data, exact_joint: bool = True) -> HoldingDemand:
+    """`holding_demand` with the vehicle's `channel_data` given (it does not depend on the
+    scenario); ``exact_joint=False`` only tells whether the thrusters meet the demand jointly
+    (utilisation 0 if they do, inf if not: one allocation instead of a bisection)."""
     x = vehicle.zero_state()
     x[6:12] = np.asarray(scenario.eta_ref if eta is None else eta, float)
     # the last sample only (the whole run's disturbances of a 1e7-sample scenario are 0.9 GB)
@@ -93,8 +100,7 @@ def holding_demand(vehicle, scenario, *, eta=None, tilt_limit_deg: float = TILT_
     tau[np.abs(tau) < 1e-9 * max(1.0, float(np.abs(tau).max()))] = 0.0
     ch = vehicle.channels
     idx = ch.index
-    data = channel_data(vehicle, ch)      # capacity, stiffness and thrust-moment of the channels
-    lo, hi = data.force_min, data.force_max
+    lo, hi = data.force_min, data.force_max   # capacity, stiffness and thrust-moment of the channels
     problems = []
     for k, i in enumerate(ch.dofs):
         limit = hi[k] if tau[i] > 0 else lo[k]
@@ -109,7 +115,7 @@ def holding_demand(vehicle, scenario, *, eta=None, tilt_limit_deg: float = TILT_
     # the controlled DOFs together: channels that share thrusters (the RRC ROV II's inclined pair
     # serves both sway and heave) can each be within their own capacity and still exceed the
     # thrusters jointly; what fraction of the vehicle's allocation the demand uses
-    use = joint_utilisation(vehicle, tau)
+    use = joint_utilisation(vehicle, tau) if exact_joint else (0.0 if _jointly_met(vehicle, tau) else np.inf)
     if not problems and use > margin:
         problems.append(f"holding the set point needs {_forces(tau, ch)} together, {100 * use:.0f} % of "
                         "what the thrusters deliver jointly" + ("" if use > 1.0 else ": little is left for control"))
@@ -145,14 +151,26 @@ def _forces(tau, ch) -> str:
     return ", ".join(f"{tau[i]:.3g} {TAU_UNITS[i]} in {ETA_NAMES[i]}" for i in ch.dofs if tau[i] != 0.0)
 
 
+def _allocation_demand(vehicle, tau):
+    """The thrust-side demand of ``tau`` in the controlled DOFs (the thrusters' DC gain taken out)."""
+    t = np.zeros(6)
+    idx = vehicle.channels.index
+    t[idx] = np.asarray(tau, float)[idx] / vehicle.thruster_dc_gain
+    return t
+
+
+def _jointly_met(vehicle, tau) -> bool:
+    """The vehicle's allocation meets ``tau`` without a shortfall (`joint_utilisation` <= 1)."""
+    t = _allocation_demand(vehicle, tau)
+    return not np.any(t) or not vehicle.allocator.solve(t).limited
+
+
 def joint_utilisation(vehicle, tau, tol: float = 1e-3) -> float:
     """1 / the largest s for which the vehicle's own allocation meets ``s tau`` (in the
     controlled DOFs, the thrusters' DC gain included) without a shortfall: 0.5 means the
     thrusters could deliver twice the demand, > 1 that they cannot deliver it.  Bisection on s
     (the allocation is a box-constrained least squares, so feasibility is monotone in s)."""
-    t = np.zeros(6)
-    idx = vehicle.channels.index
-    t[idx] = np.asarray(tau, float)[idx] / vehicle.thruster_dc_gain
+    t = _allocation_demand(vehicle, tau)
     if not np.any(t):
         return 0.0
     al = vehicle.allocator
@@ -254,9 +272,11 @@ def station_keeping_limit(vehicle, attack: float, sideslip: float, *, heading: f
     lim = np.radians(tilt_limit_deg)
     eta = (0.0, 0.0, float(depth), 0.0, 0.0, float(heading))
 
-    def demand(s):
+    data = channel_data(vehicle, vehicle.channels)
+
+    def demand(s, exact=True):
         sc = Scenario(duration=1.0, eta_ref=eta, current=(float(s), float(attack), float(sideslip)))
-        return holding_demand(vehicle, sc, tilt_limit_deg=tilt_limit_deg, margin=1.0)
+        return _holding_demand(vehicle, sc, None, tilt_limit_deg, 1.0, data, exact)
 
     hd = demand(0.0)
     why = _holdable(hd, lim)
@@ -266,13 +286,16 @@ def station_keeping_limit(vehicle, attack: float, sideslip: float, *, heading: f
     if not _holdable(hd_top, lim):
         return StationKeepingLimit(float(max_speed), "", float(heading), None)
     lo, hi, hd_hi = 0.0, float(max_speed), hd_top
+    # the bisection asks only whether each speed is held (joint feasibility: one allocation);
+    # the demand just above the limit is then described in full
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        hm = demand(mid)
-        if not _holdable(hm, lim):
+        if not _holdable(demand(mid, exact=False), lim):
             lo = mid
         else:
-            hi, hd_hi = mid, hm
+            hi = mid
+    if hi < max_speed:
+        hd_hi = demand(hi)
     return StationKeepingLimit(lo, f"at {hi:.4g} m/s " + _holdable(hd_hi, lim), float(heading), hd_hi)
 
 
