@@ -9,6 +9,7 @@ that never calls ``plt.show()`` leaks nothing.
 
 from __future__ import annotations
 
+from contextvars import ContextVar
 from pathlib import Path
 
 from matplotlib.figure import Figure
@@ -33,8 +34,33 @@ def axes_or_new(ax, figsize=(7.5, 4.5)):
     return ax.figure, ax
 
 
+#: the `rovlab.plot.background.BackgroundFigures` block this code runs in, if any
+_BACKGROUND: ContextVar = ContextVar("rovlab_background_figures", default=None)
+
+
 def save_figure(fig, directory, stem: str, formats=("png", "pdf")) -> list:
-    """Save a figure as DIRECTORY/STEM.png (and .pdf); returns the paths."""
+    """Save a figure as DIRECTORY/STEM.png (and .pdf); returns the paths.
+
+    Inside a `rovlab.plot.background.BackgroundFigures` block the figure is handed to its worker
+    process and this returns at once (the files exist once the block has waited for them).
+    """
+    writer = _BACKGROUND.get()
+    if writer is not None:
+        paths = writer.submit(fig, directory, stem, formats)
+        if paths is not None:
+            return paths
+    return save_figure_here(fig, directory, stem, formats)
+
+
+def save_figure_here(fig, directory, stem: str, formats=("png", "pdf")) -> list:
+    """`save_figure` in this process, now."""
+    from matplotlib.layout_engine import TightLayoutEngine
+
+    if isinstance(fig.get_layout_engine(), TightLayoutEngine):
+        # laid out once, as ``fig.tight_layout()`` does, not once per format (each save would
+        # run the tight layout again)
+        fig.get_layout_engine().execute(fig)
+        fig.set_layout_engine("none")
     paths = []
     for ext in formats:
         p = Path(directory) / f"{stem}.{ext}"

@@ -74,7 +74,7 @@ def plot_vs_frequency(omega, series: dict, *, ylabel, title, logy=True, hline=No
     ax.set_title(title)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 
@@ -117,7 +117,7 @@ def plot_gain_maps(an, fig=None):
         fig.colorbar(im, ax=ax, shrink=0.7, label="log10 |g_ij|")
     w = f" at {an.omega0:g} rad/s" if an.omega0 is not None else ""
     fig.suptitle(f"Gain magnitudes{w} (rows: outputs, columns: inputs)")
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 

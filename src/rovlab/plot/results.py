@@ -32,7 +32,7 @@ def plot_linear_vs_nonlinear(val, fig=None):
         ax.set_title(f"{NU_NAMES[i]}: max |error| = {val.max_error[NU_NAMES[i]]:.3g}", fontsize=9)
         ax.grid(alpha=0.3)
     axes[0].legend()
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 
@@ -50,7 +50,7 @@ def plot_states(result, which="nu", fig=None, title=None):
         ax.set_ylabel(f"{LONG[n]} ({units[i]})")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 
@@ -69,7 +69,7 @@ def plot_thrust(result, ax=None):
     ax.set_title("thrust delivered (solid) and demanded (dashed)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=len(g.labels))
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 
@@ -88,7 +88,7 @@ def plot_thruster_responses(resp, fig=None):
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time (s)")
     axes[0].legend(fontsize=8)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 
@@ -107,7 +107,7 @@ def plot_tether_drift(td, fig=None):
         ax.set_title(f"drift in {axis}; ROV at {td.rov_depth:g} m", fontsize=9)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, ncol=2)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 
@@ -135,5 +135,5 @@ def plot_signal_grid(series: dict, names, units, *, title: str = "", ncols: int 
     axes[0].legend(fontsize=8)
     if title:
         fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig

@@ -73,7 +73,7 @@ def plot_weights(W_I, W_P, omega=None, ax=None):
     ax.set_title("Uncertainty and performance weights (S&P eq 7.38, 2.72)")
     ax.grid(which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 
@@ -110,7 +110,7 @@ def plot_sensitivities(analysis, ax=None):
                  f"||T||inf = {analysis.T_peak:.3g}, ||T_I||inf = {analysis.TI_peak:.3g}", fontsize=10)
     ax.grid(which="both", alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 
@@ -148,7 +148,7 @@ def plot_mu(analysis, ax=None):
                  fontsize=10)
     ax.grid(which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 
@@ -180,7 +180,7 @@ def plot_pole_zero(analysis, ax=None):
     ax.set_title(f"Closed-loop pole-zero map (largest real part {mx:.3g} 1/s)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 
@@ -229,7 +229,7 @@ def plot_current_sweep(sweep, ax=None, outputs=("u", "v", "w", "p", "q", "r")):
                  f"{np.degrees(sweep.attack):.0f} deg, sideslip {np.degrees(sweep.sideslip):.0f} deg)")
     ax.grid(which="both", alpha=0.3)
     ax.legend(fontsize=8, ncol=2)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig
 
 

@@ -151,5 +151,5 @@ def plot_tornado(rows, nominal: float, *, title: str = "", xlabel: str = "", ref
         fig.text(0.005, 0.005, note, fontsize=7, color="0.3", va="bottom", ha="left")
         fig.tight_layout(rect=(0, h_in / fig.get_figheight(), 1, 1))
     else:
-        fig.tight_layout()
+        fig.set_layout_engine("tight")  # applied when the figure is drawn
     return fig

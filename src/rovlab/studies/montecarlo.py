@@ -160,7 +160,7 @@ def campaign_figures(report: dict, records: list, drawn: list) -> dict:
             ax.set_visible(False)
         fig.suptitle(f"{report['cases']} cases, failure rate {100 * report['failure_rate']:.1f} % "
                      "(red: 5, 50, 95 % quantiles)", fontsize=9)
-        fig.tight_layout()
+        fig.set_layout_engine("tight")  # applied when the figure is drawn
         figs["campaign_metrics"] = fig
     if drawn:
         rows_ = list(report["sensitivity"])
@@ -176,7 +176,7 @@ def campaign_figures(report: dict, records: list, drawn: list) -> dict:
                     ax.text(j, i, f"{S[i, j]:.2f}", ha="center", va="center", fontsize=6)
         fig.colorbar(im, ax=ax, label="Spearman rank correlation")
         ax.set_title("sensitivity of each metric to each drawn parameter", fontsize=8)
-        fig.tight_layout()
+        fig.set_layout_engine("tight")  # applied when the figure is drawn
         figs["campaign_sensitivity"] = fig
         fr = report["sensitivity"]["failed"]
         order = sorted(drawn, key=lambda p: -abs(fr[p]["rho"] or 0.0))
@@ -192,6 +192,6 @@ def campaign_figures(report: dict, records: list, drawn: list) -> dict:
             ax.set_title("cases against the parameters the failures depend on most", fontsize=8)
             ax.grid(alpha=0.3)
             ax.legend(fontsize=7)
-            fig.tight_layout()
+            fig.set_layout_engine("tight")  # applied when the figure is drawn
             figs["campaign_failures"] = fig
     return figs

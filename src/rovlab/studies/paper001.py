@@ -357,7 +357,7 @@ def hinf_design(ctx: StudyContext) -> StageOutput:
         ax.legend(fontsize=7)
     kind = "thrust" if vd.plant.inputs == "thrust" else "commanded-force"
     fig.suptitle(f"H-infinity inner loop on the Edmunds-scaled {kind} plant: gamma = {d.gamma_:.3g}", fontsize=10)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     out = StageOutput({})
     stage_figure(ctx, fig, "hinf_sensitivities", "Paper 001 Fig. 16 style: S, KS and the robust-stability "
           "function W_delta K S with the weight bounds", out)
@@ -370,7 +370,7 @@ def hinf_design(ctx: StudyContext) -> StageOutput:
     ax.set_title(f"Hankel singular values of the order-{d.order_} controller", fontsize=9)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     stage_figure(ctx, fig, "hinf_hankel_singular_values", "Hankel singular values of the full-order "
           "H-infinity controller and the reduced order", out)
     orders = sorted({o for o in (order_kept, max(1, order_kept - 4), max(1, order_kept - 8)) if o < d.order_},
@@ -724,7 +724,7 @@ def table2(ctx: StudyContext) -> StageOutput:
                 ax.set_xlabel("time (s)")
     axes[0, 0].legend(fontsize=7)
     fig.suptitle("Table 2 run: pose of the three controllers on each reading", fontsize=10)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     stage_figure(ctx, fig, "table2_pose_comparison", "The Table 2 run: pose under each controller, "
                  + " and ".join(f"{k} reading" for k in rows), out)
     table = {k: {f: x[f] for f in ("std_pose", "saturated_fraction", "final_pose_error", "stable", "ranking",
@@ -879,7 +879,7 @@ def _uncertainty_figure(ctx, camp, res, shown, out) -> None:
                  f"({shown} reading)", fontsize=8)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     stage_figure(ctx, fig, "table2_parametric_uncertainty", "Table 2's spreads over draws of the added mass and "
                  "damping (batched simulator), the table's own reading marked", out)
 

@@ -21,6 +21,7 @@ the paper and the stage key (``paper001-table2``), so links into a report stay v
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import html
 import re
@@ -163,7 +164,8 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
     from rovlab.model.vehicle import Vehicle
     from rovlab.studies import paper000, paper001, sensitivity
     from rovlab.studies.parameters import is_paper_vehicle
-    from rovlab.studies.stage import StageOutput, StudyContext, verdict_row
+    from rovlab.plot.background import BackgroundFigures
+    from rovlab.studies.stage import StudyContext
 
     if only not in (None, *ONLY):
         raise InputError(f"only = {only!r}; choose one of {', '.join(ONLY)}")
@@ -190,33 +192,16 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         figs.mkdir()
         tables.mkdir()
         ctx = StudyContext(vehicle=vehicle, figures=figs, quick=quick, seed=seed, paper_vehicle=paper_vehicle)
-        for i, ((paper, st), sid) in enumerate(zip(plan, section_ids)):
-            if progress:
-                progress(i, total, f"{paper}: {st.title}")
-            t0 = time.perf_counter()
-            try:
-                so = st.run(ctx)
-                # checked again here: a hand-made dict with a verdict outside the four (or no
-                # source) fails its stage visibly rather than printing as if it were one
-                found = [{"paper": paper, "stage": st.key,
-                          **verdict_row(v["claim"], v["paper_value"], v["rovlab_value"], v["verdict"],
-                                        v["reason"], v["source"]),
-                          "section": sid} for v in so.verdicts]
-            except Exception as exc:  # noqa: BLE001 - Ctrl-C / SIGTERM (BaseException) still abort
-                # one stage that cannot be done for this vehicle (a design condition fails, a
-                # library refuses its numbers) is reported, and the others still run
-                msg = str(exc) if isinstance(exc, RovlabError) else f"{type(exc).__name__}: {exc}"
-                so = StageOutput({}, text=f"**Stage failed**: {msg}")
-                errors[f"{paper}.{st.key}"] = msg
-                found = []
-            verdicts += found
-            timings[f"{paper}.{st.key}"] = time.perf_counter() - t0
-            # the sensitivity study's results are top-level (results.json reconstruction_sensitivity)
-            (results if paper == "sensitivity" else results.setdefault(paper, {})).update(so.results)
-            for name, rows in so.tables.items():
-                if rows:
-                    _write_csv(tables / f"{name}.csv", rows)
-            sections.append((paper, st, so, sid))
+        # figures are saved by a second process while the next stage computes (rovlab.plot.background)
+        with BackgroundFigures() as background, _one_numba_thread():
+            _run_stages(plan, section_ids, ctx, progress, background, results, timings, errors, sections, verdicts,
+                        tables)
+            for label, stem, msg in background.wait():
+                errors[label] = f"{errors[label]}; {msg}" if label in errors else msg
+                for paper, st, so, _ in sections:
+                    if f"{paper}.{st.key}" == label:
+                        so.figures = [f for f in so.figures if f[0] != stem]
+                        so.text += f"\n\n**Figure failed**: {msg}"
         results["verdicts"] = verdicts
         if errors:
             results["errors"] = errors
@@ -229,6 +214,57 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         (tmp / "REPRODUCTION.md").write_text(_markdown(results, sections, quick))
         (tmp / "index.html").write_text(_html(results, sections, quick))
     return results
+
+
+@contextlib.contextmanager
+def _one_numba_thread():
+    """The batched simulations of the stages on one thread: the other core saves the figures.
+    A parallel loop sharing a core with the figure process runs at the pace of its slower thread
+    (static chunks), so two threads would take both cores' time for one core's work."""
+    import numba
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(threads)
+
+
+def _run_stages(plan, section_ids, ctx, progress, background, results, timings, errors, sections, verdicts, tables):
+    """Run each stage of ``plan`` into the report's collections (a stage that fails is reported
+    in ``errors`` and its section; the others still run)."""
+    from rovlab.studies.stage import StageOutput, verdict_row
+
+    total = len(plan)
+    for i, ((paper, st), sid) in enumerate(zip(plan, section_ids)):
+        if progress:
+            progress(i, total, f"{paper}: {st.title}")
+        background.label = f"{paper}.{st.key}"
+        t0 = time.perf_counter()
+        try:
+            so = st.run(ctx)
+            # checked again here: a hand-made dict with a verdict outside the four (or no
+            # source) fails its stage visibly rather than printing as if it were one
+            found = [{"paper": paper, "stage": st.key,
+                      **verdict_row(v["claim"], v["paper_value"], v["rovlab_value"], v["verdict"],
+                                    v["reason"], v["source"]),
+                      "section": sid} for v in so.verdicts]
+        except Exception as exc:  # noqa: BLE001 - Ctrl-C / SIGTERM (BaseException) still abort
+            # one stage that cannot be done for this vehicle (a design condition fails, a
+            # library refuses its numbers) is reported, and the others still run
+            msg = str(exc) if isinstance(exc, RovlabError) else f"{type(exc).__name__}: {exc}"
+            so = StageOutput({}, text=f"**Stage failed**: {msg}")
+            errors[f"{paper}.{st.key}"] = msg
+            found = []
+        verdicts += found
+        timings[f"{paper}.{st.key}"] = time.perf_counter() - t0
+        # the sensitivity study's results are top-level (results.json reconstruction_sensitivity)
+        (results if paper == "sensitivity" else results.setdefault(paper, {})).update(so.results)
+        for name, rows in so.tables.items():
+            if rows:
+                _write_csv(tables / f"{name}.csv", rows)
+        sections.append((paper, st, so, sid))
 
 
 # ------------------------------------------------------------------------------ REPRODUCTION.md

@@ -1,0 +1,162 @@
+"""Figures saved by a second process while this one goes on computing.
+
+Drawing a figure to PNG and PDF is most of the time a long report spends in matplotlib (about
+19 s of ``rovlab reproduce``'s 52 s on 2 cores: the 6 x 6 Nyquist arrays' tick layout above all),
+and it depends on nothing the next stage computes.  Inside ``with BackgroundFigures():`` every
+`rovlab.plot.save_figure` pickles the figure (matplotlib figures pickle whole, about a quarter
+of a save's cost) and hands it to one worker process, which unpickles and saves it; the caller
+goes straight on.  The PNG a worker writes is byte-identical to the one this process would have
+written (tested).
+
+A figure that does not pickle (an artist holding a lambda) is saved here as before.  `wait`
+collects every save and returns the ones that failed with the figure's name and why, so that the
+caller reports them on the stage that drew the figure; leaving the block with an exception
+(Ctrl-C included) terminates the worker at once, before the caller removes its half-built
+folder.
+
+The worker is a spawned process (a fork of a process with dask's and numba's threads can
+deadlock).  It is started with SIGINT and SIGTERM blocked, so a terminal's Ctrl-C to the whole
+process group meets it before its start has ignored SIGINT (the parent alone decides how an
+interrupted run ends and prints one line); the signals stay pending for the parent, never lost.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import pickle
+import signal
+import threading
+from collections import deque
+from pathlib import Path
+
+from rovlab.plot._figure import _BACKGROUND, save_figure_here
+
+__all__ = ["BackgroundFigures"]
+
+_log = logging.getLogger("rovlab")
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: figures handed to the worker at a time (one saving, one ready for when it ends)
+IN_FLIGHT = 2
+
+
+def _worker_start() -> None:
+    # the parent handles Ctrl-C; it ends this process with SIGTERM (Pool.terminate), whose
+    # default action is a silent exit
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _SIGNALS)
+
+
+def _failure(stem, exc) -> str:
+    return f"figure {stem} could not be saved: {type(exc).__name__}: {exc}"
+
+
+def _save(blob: bytes, directory: str, stem: str, formats: tuple) -> list:
+    return [str(p) for p in save_figure_here(pickle.loads(blob), directory, stem, formats)]
+
+
+class BackgroundFigures:
+    """Context manager: `rovlab.plot.save_figure` inside it saves in a worker process.
+
+    Attributes
+    ----------
+    label : str
+        Attached to each figure submitted from now on and returned with its failure by `wait`
+        (``rovlab reproduce`` sets it to the stage that is running).
+    """
+
+    def __init__(self):
+        self.label = ""
+        self._pool = None
+        self._started = False
+        self._token = None
+        self._lock = threading.Lock()
+        self._queue: deque = deque()      # submitted, not yet handed to the worker
+        self._jobs: list = []             # handed to the worker (or saved here): (label, stem, result)
+
+    def __enter__(self) -> "BackgroundFigures":
+        self._token = _BACKGROUND.set(self)
+        self._started = False
+        return self
+
+    def _start(self) -> None:
+        """The worker, at the first figure (a run that draws none starts no process)."""
+        self._started = True
+        ctx = multiprocessing.get_context("spawn")
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+        try:
+            self._pool = ctx.Pool(1, initializer=_worker_start)
+        except OSError as exc:  # no process to be had (a sandbox's limits): save here, as before
+            _log.info("figures are saved in this process: no worker process (%s)", exc)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+    def submit(self, fig, directory, stem: str, formats) -> list | None:
+        """Queue ``fig`` to be saved as DIRECTORY/STEM.<format>; returns the paths it will have,
+        or None when the figure cannot travel (the caller then saves it itself)."""
+        if not self._started:
+            self._start()
+        if self._pool is None:
+            return None
+        try:
+            blob = pickle.dumps(fig, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception:  # noqa: BLE001 - any artist that does not pickle: save it here
+            return None
+        with self._lock:
+            self._queue.append((self.label, stem, (blob, str(directory), stem, tuple(formats))))
+        self._dispatch()
+        return [Path(directory) / f"{stem}.{ext}" for ext in formats]
+
+    def _dispatch(self, _result=None) -> None:
+        # the worker holds at most IN_FLIGHT figures; the rest wait here, so that `wait` can save
+        # some of them itself while the worker saves the others (the report's last figures are
+        # saved on both cores).  Called again from the pool's result thread as each save ends.
+        with self._lock:
+            pool = self._pool
+            while pool is not None and self._queue and self._in_flight() < IN_FLIGHT:
+                label, stem, args = self._queue.popleft()
+                self._jobs.append((label, stem, pool.apply_async(_save, args, callback=self._dispatch,
+                                                                 error_callback=self._dispatch)))
+
+    def _in_flight(self) -> int:
+        return sum(1 for _, _, job in self._jobs if not job.ready())
+
+    def wait(self) -> list:
+        """Wait for every queued figure, saving waiting ones here meanwhile; returns
+        ``[(label, stem, message)]`` of those that failed."""
+        failed = []
+        while True:
+            with self._lock:
+                item = self._queue.pop() if self._queue else None   # the newest: the worker takes the oldest
+            if item is None:
+                break
+            label, stem, args = item
+            try:
+                _save(*args)
+            except Exception as exc:  # noqa: BLE001 - reported on the figure's stage
+                failed.append((label, stem, _failure(stem, exc)))
+        with self._lock:
+            jobs, self._jobs = self._jobs, []
+        for label, stem, job in jobs:
+            try:
+                job.get()
+            except Exception as exc:  # noqa: BLE001 - reported on the figure's stage
+                failed.append((label, stem, _failure(stem, exc)))
+        return failed
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        _BACKGROUND.reset(self._token)
+        if self._pool is None:
+            return
+        if exc_type is None:
+            self.wait()
+        with self._lock:
+            pool, self._pool = self._pool, None
+            self._queue.clear()
+        if exc_type is None:
+            pool.close()
+        else:
+            pool.terminate()
+        pool.join()
+

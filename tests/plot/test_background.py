@@ -1,0 +1,66 @@
+"""Figures saved by a worker process (`rovlab.plot.background`): the same bytes as a save in this
+process, a figure that cannot travel saved here, a failure named with its figure, and a block left
+by an exception stops its worker before anything more is written."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from matplotlib.ticker import FuncFormatter
+
+from rovlab.plot import save_figure, subplots
+from rovlab.plot.background import BackgroundFigures
+
+
+def _figure(seed=0):
+    fig, axes = subplots(2, 2, figsize=(6, 5))
+    rng = np.random.default_rng(seed)
+    for ax in axes.flat:
+        ax.plot(rng.standard_normal(200).cumsum())
+        ax.set_xlabel("t (s)")
+    fig.set_layout_engine("tight")
+    return fig
+
+
+def test_a_background_save_writes_the_same_png(tmp_path):
+    here, there = tmp_path / "here", tmp_path / "there"
+    here.mkdir(), there.mkdir()
+    save_figure(_figure(), here, "f", formats=("png",))
+    with BackgroundFigures() as bg:
+        paths = save_figure(_figure(), there, "f", formats=("png", "pdf"))
+        assert bg.wait() == []
+    assert [p.name for p in paths] == ["f.png", "f.pdf"] and all(p.is_file() for p in paths)
+    assert (here / "f.png").read_bytes() == (there / "f.png").read_bytes()
+
+
+def test_a_figure_that_does_not_pickle_is_saved_here(tmp_path):
+    fig = _figure()
+    fig.axes[0].xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g} s"))
+    with BackgroundFigures():
+        save_figure(fig, tmp_path, "lam", formats=("png",))
+        # saved before save_figure returned: nothing was queued
+        assert (tmp_path / "lam.png").is_file()
+
+
+def test_a_failed_save_is_named_with_its_figure(tmp_path):
+    with BackgroundFigures() as bg:
+        bg.label = "paper000.coupling"
+        save_figure(_figure(), tmp_path / "missing", "nyq", formats=("png",))
+        failed = bg.wait()
+    assert len(failed) == 1
+    label, stem, msg = failed[0]
+    assert (label, stem) == ("paper000.coupling", "nyq") and "nyq" in msg
+
+
+def test_leaving_with_an_exception_stops_the_worker(tmp_path):
+    with pytest.raises(KeyboardInterrupt):
+        with BackgroundFigures() as bg:
+            assert bg._pool is None                  # no process before the first figure
+            for k in range(6):
+                save_figure(_figure(k), tmp_path, f"f{k}", formats=("png", "pdf"))
+            pool = bg._pool
+            raise KeyboardInterrupt
+    assert all(not p.is_alive() for p in pool._pool)
+    # outside a block save_figure saves here again
+    save_figure(_figure(), tmp_path, "after", formats=("png",))
+    assert (tmp_path / "after.png").is_file()
