@@ -128,12 +128,69 @@ def test_divergence_is_reported_per_vehicle():
     _assert_same(simulate(v, c, calm), br.result(0), 1e-12)
 
 
+def _mpc_lanes(base, rng, n, Ns=(4,)):
+    """``n`` readings of ``base`` each with its own ``mpc-velocity`` design (N cycling through
+    ``Ns``), under a current with noise, stepping the paper 000 velocity set point."""
+    from rovlab.studies.paper000 import velocity_setpoint
+
+    vs = [base] + [_variant(base, rng, k) for k in range(1, n)]
+    ds = [design_controller(v, "mpc-velocity", params={"N": Ns[k % len(Ns)]}, dt=0.02) for k, v in enumerate(vs)]
+    cs = [d.controller for d in ds]
+    scs = [Scenario(duration=4.0, dt=0.01, controller_dt=0.02, nu_ref=tuple(velocity_setpoint(v)),
+                    current=(0.1 * rng.random(), rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)),
+                    noise_std=(0.002,) * 12 if k % 2 else (0.0,) * 12, seed=k) for k, v in enumerate(vs)]
+    return vs, cs, scs, ds
+
+
+def test_constrained_mpc_batched_equals_single(monkeypatch):
+    """The constrained MPC (paper 000's velocity MPC, DAQP QPs) of 10 RRC ROV II readings, three
+    Laguerre orders (so three stacks side by side), noise and currents: each vehicle's record
+    equals its own `simulate` run to 1e-12, its QPs were solved (the rate bound binds on the step)
+    and the thrust respects the MPC's rate and amplitude bounds sample by sample."""
+    from rovlab.control.mpc.laguerre_mpc import LaguerreMPC
+
+    rng = np.random.default_rng(5)
+    vs, cs, scs, ds = _mpc_lanes(Vehicle.from_file(), rng, 10, Ns=(2, 4, 6))
+    calls = []
+    real = LaguerreMPC._solve_qp
+    monkeypatch.setattr(LaguerreMPC, "_solve_qp", lambda self, *a: calls.append(1) or real(self, *a))
+    br = simulate_batch(vs, cs, scs)
+    assert len(calls) > 100, "the step should make the rate constraint bind"
+    assert br.dataset.attrs["compiled_loop"] == 0
+    monkeypatch.setattr(LaguerreMPC, "_solve_qp", real)
+    for k in range(10):
+        single = simulate(vs[k], cs[k], scs[k])
+        _assert_same(single, br.result(k), 1e-12)
+        assert br.result(k).provenance["controller_infeasible_steps"] == single.provenance["controller_infeasible_steps"]
+        # the MPC commands thrust: its rate and amplitude bounds hold on the command it held
+        cmd = br.result(k).groups["thrust_command"].values[::2]    # one row per controller sample
+        par = ds[k].parameters()
+        rate = np.diff(np.vstack([np.zeros(cmd.shape[1]), cmd]), axis=0) / 0.02
+        assert np.all(rate <= np.asarray(par["dumax"]) * (1 + 1e-9)) and np.all(rate >= np.asarray(par["dumin"]) * (1 + 1e-9))
+        assert np.all(cmd <= np.asarray(par["umax"]) + 1e-9) and np.all(cmd >= np.asarray(par["umin"]) - 1e-9)
+
+
+@pytest.mark.parametrize("name", ["bluerov2_heavy", "heavy8", "workclass5"])
+def test_constrained_mpc_batched_on_other_vehicles(name):
+    """The batched MPC on the shipped BlueROV2 Heavy and two family vehicles (eight and five
+    thrusters: their own channels, block layouts and scalings): batch equals single."""
+    base = family_vehicle(name) if name in FAMILY else Vehicle.from_file(name)
+    vs, cs, scs, _ = _mpc_lanes(base, np.random.default_rng(2), 3)
+    br = simulate_batch(vs, cs, scs)
+    for k in range(3):
+        _assert_same(simulate(vs[k], cs[k], scs[k]), br.result(k), 1e-12)
+
+
 def test_refuses_what_it_cannot_batch():
     v = Vehicle.from_file()
     sc = Scenario(duration=1.0)
     pd = design_controller(v, "pd").controller
+    # the MPC inside a PD-outer cascade has no batched form (only the velocity MPC has)
     with pytest.raises(InputError, match="no compiled law"):
         simulate_batch(v, design_controller(v, "mpc").controller, sc)
+    mpc = design_controller(v, "mpc-velocity").controller
+    with pytest.raises(InputError, match="and the others do"):
+        simulate_batch([v, v], [pd, mpc], sc)
     with pytest.raises(InputError, match="time grid"):
         simulate_batch([v, v], [pd, pd], [sc, Scenario(duration=2.0)])
     with pytest.raises(InputError, match="2 vehicles"):

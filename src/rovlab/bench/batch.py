@@ -12,7 +12,9 @@ side in one process, in vehicle-steps per second (one RK4 step of one vehicle wi
   actions, autoresets included; `rovlab.gym.bench`), when gymnasium is installed;
 * the same batch in plain vectorised numpy (`rovlab.model.numpy_reference.numpy_rk4_batch`: the
   model and the PD over arrays with a vehicle axis, what a numpy user writes), over fewer
-  steps; how far its trajectories are from rovlab's is measured, not assumed.
+  steps; how far its trajectories are from rovlab's is measured, not assumed;
+* the constrained MPC of the first 64 vehicles batched in numpy (`mpc_batch`) against the same
+  vehicles one by one in `simulate`.
 
 The first batched call (JIT compilation or loading numba's cache) is reported separately.
 """
@@ -54,7 +56,7 @@ def _numpy_params(vs):
 
 
 def run(vehicles: int = 1024, seconds: float = 10.0, repeat: int = 3, single: int = 8,
-        numpy_steps: int = 100) -> dict:
+        numpy_steps: int = 100, mpc_vehicles: int = 64) -> dict:
     """Vehicle-steps per second of the batched loop, the single loop and a numpy batch (module
     docstring)."""
     from numba import get_num_threads
@@ -127,7 +129,38 @@ def run(vehicles: int = 1024, seconds: float = 10.0, repeat: int = 3, single: in
     out["ratios"] = {k_: rate / val for k_, val in out["peers"].items()}
     out["diverged"] = int(res.diverged.sum())
     out["vector_env"] = vector_env(vehicles)
+    out["mpc"] = mpc_batch(vs[:mpc_vehicles], seconds)
     return out
+
+
+def mpc_batch(vs, seconds: float) -> dict:
+    """The constrained MPC (paper 000's velocity MPC, DAQP) batched in numpy
+    (`rovlab.sim.batch_lockstep`) against the same vehicles run one after the other by
+    `simulate`, in vehicle-steps per second; the records compared."""
+    from rovlab.presets import design_controller
+    from rovlab.sim.batch import simulate_batch
+    from rovlab.sim.scenario import Scenario
+    from rovlab.sim.simulate import simulate
+
+    B = len(vs)
+    cs = [design_controller(v, "mpc-velocity", dt=0.01).controller for v in vs]
+    # a velocity step of 0.1 m/s in surge and sway, 0.05 m/s in heave: the rate bounds bind at first
+    sc = Scenario(duration=seconds, dt=0.01, controller_dt=0.01, nu_ref=(0.1, 0.1, 0.05, 0.0, 0.0, 0.0),
+                  current=(0.1, 0.785, 0.785), name="bench-mpc")
+    n = sc.n_steps
+    simulate_batch(vs[:2], cs[:2], sc)                     # loads the compiled model
+    t0 = time.perf_counter()
+    br = simulate_batch(vs, cs, sc)
+    t_batch = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    singles = [simulate(v, c, sc) for v, c in zip(vs, cs)]
+    t_single = time.perf_counter() - t0
+    diff = max(float(np.abs(r.groups["state"].values - br.result(b).groups["state"].values).max())
+               for b, r in enumerate(singles))
+    return {"case": f"{B} RRC ROV II readings, mpc-velocity (decentralized Laguerre MPC, DAQP, rate and amplitude "
+                    f"bounds), a velocity step, {seconds:g} s at 100 Hz under a current", "vehicles": B,
+            "batched_vehicle_steps_per_s": B * n / t_batch, "single_vehicle_steps_per_s": B * n / t_single,
+            "ratio": t_single / t_batch, "max_abs_state_diff": diff}
 
 
 def vector_env(num_envs: int, steps: int = 600) -> dict:

@@ -80,6 +80,10 @@ def _print_bench_batch(r: dict) -> None:
                           f"{ve['env_steps_per_second']:.3g} env-steps/s (control every {ve['control_dt']:g} s)")
     else:
         out_console.print(f"vector environment: not measured ({ve['why']})")
+    mp = r["mpc"]
+    out_console.print(f"constrained MPC, {mp['vehicles']} vehicles batched in numpy: {mp['batched_vehicle_steps_per_s']:.3g} "
+                      f"vehicle-steps/s, one by one {mp['single_vehicle_steps_per_s']:.3g} ({mp['ratio']:.1f}x); "
+                      f"largest state difference {mp['max_abs_state_diff']:.2g}")
 
 
 @bench_app.command("analysis")

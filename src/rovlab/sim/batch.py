@@ -15,10 +15,14 @@ the compiler turns into SIMD instructions, and the chunks run in parallel on the
 vehicle: a vehicle's trajectory in a batch equals its own `simulate` run (tested to 1e-12; the
 arithmetic is the same, in the same order).
 
-The controller must be compiled (``kernel()``: `rovlab.control.kernels`; today the open loop
-and the PD(+I) station keeping, behind a reference model or not).  A controller without one
-(the MPC solving its QP in Python, the channel laws) is refused with the controllers that can be
-batched; run those with `simulate` (the sweep engine does, one case per task).
+The controllers are either compiled (``kernel()``: `rovlab.control.kernels`: every preset but
+the MPCs), stepped inside the compiled loop, or, all of them, the constrained velocity MPC
+(``mpc-velocity``), whose QP DAQP solves in Python: that batch steps in Python one controller
+sample at a time, the law's matrix products stacked over the vehicles and each vehicle's QP its
+own (`rovlab.control.batched`, `rovlab.sim.batch_lockstep`), the model compiled as here; there a
+vehicle whose file asks for the bounded least-squares allocation gets it, solved per vehicle as
+`simulate` solves it.  Any other controller (the MPC behind a PD outer loop) is refused with
+what can be batched; run it with `simulate`.
 
 A vehicle that diverges (NaN, or a physical bound of `rovlab.sim.simulate.BOUNDS`) does not stop
 the batch: its ``status`` names the time and the signal, and its record is NaN from there on.
@@ -217,9 +221,12 @@ def _lanes_for(B: int, lanes: int | None) -> int:
         if isinstance(lanes, bool) or not isinstance(lanes, (int, np.integer)) or lanes < 1:
             raise InputError(f"simulate_batch: lanes = {lanes!r}: needs a whole number >= 1")
         return int(lanes)
-    # at least one chunk per thread, lanes a multiple of 8 (one AVX-512 register of float64)
-    per_thread = -(-B // max(1, get_num_threads()))
-    return int(min(LANES, max(8, -(-per_thread // 8) * 8)))
+    # chunks of at most LANES lanes, as many as a multiple of the threads (192 vehicles on 2
+    # threads: 4 chunks of 48, not 3 of 64 of which one thread would run two: measured 3.1 s
+    # against 4.4 s), lanes a multiple of 8 (one AVX-512 register of float64)
+    threads = max(1, get_num_threads())
+    chunks = -(-max(1, -(-B // LANES)) // threads) * threads
+    return int(min(LANES, max(8, -(-(-(-B // chunks)) // 8) * 8)))
 
 
 def _check_batch(vehicles, controllers, scenarios):
@@ -237,16 +244,26 @@ def _check_batch(vehicles, controllers, scenarios):
         if sc.tether and vehicles[k].params.tether_on == 0:
             raise InputError(f"simulate_batch: scenario {k} has the tether on but vehicle {k} "
                              f"({vehicles[k].name}) has no tether fit: use rovlab.sim.tether.with_tether(vehicle)")
-    from rovlab.control.kernels import kernel_of
+    from rovlab.control.batched import batched
 
-    for k, c in enumerate(controllers):
-        kern = kernel_of(c)
-        if kern is None:
-            raise InputError(
-                f"simulate_batch: controller {k} ({getattr(c, 'name', type(c).__name__)!r}) has no compiled law; "
-                "a batch runs the compiled laws of rovlab.control.kernels (the presets pd, pid, p-pi, smc, fuzzy, "
-                "pd-lqg-ltr, pd-hinf, with or without their reference model, and open-loop thrust; not the "
-                "constrained MPC, whose QP runs in Python): run this one with rovlab.sim.simulate")
+    missing = [k for k, c in enumerate(controllers) if kernel_of(c) is None]
+    if not missing:
+        return None
+    law = batched(controllers)
+    if law is None or len(missing) < len(controllers):
+        k = missing[0]
+        raise InputError(
+            f"simulate_batch: controller {k} ({getattr(controllers[k], 'name', type(controllers[k]).__name__)!r}) "
+            "has no compiled law" + (", and the others do" if len(missing) < len(controllers) else "") + "; a batch runs "
+            "either the "
+            "compiled laws of rovlab.control.kernels (the presets pd, pid, p-pi, smc, fuzzy, pd-lqg-ltr, pd-hinf, "
+            "with or without their reference model, and open-loop thrust) or, all of its vehicles alike, the "
+            "numpy-batched MPC of rovlab.control.batched (the mpc-velocity preset): run this one with "
+            "rovlab.sim.simulate")
+    if len({c.output_kind for c in controllers}) > 1:
+        raise InputError("simulate_batch: the MPCs of a batch command one kind of signal (all thrust or all "
+                         "generalised forces)")
+    return law
 
 
 def clip_allocator(vehicle):
@@ -269,15 +286,17 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
     Parameters
     ----------
     vehicles : Vehicle or sequence of B vehicles
-    controllers : controller or sequence of B (each with ``kernel()``; the same law)
+    controllers : controller or sequence of B (each with ``kernel()``, or all ``mpc-velocity``
+        MPCs: `rovlab.control.batched`)
     scenarios : Scenario or sequence of B (the same dt, controller_dt and duration)
     record_every : int, default 1
         Record every k-th integration step and the last (`rovlab.sim.simulate.simulate`).
     allocation : None or "clip"
         How a controller's generalised forces become thrust demands.  None: each vehicle's own
-        allocator, which must be the pseudo-inverse and saturation (``[allocation] method =
-        "clip"``); a vehicle whose file asks for the bounded least-squares QP is refused, since
-        the QP runs in Python.  "clip": every vehicle's pseudo-inverse and saturation
+        allocator, which for the compiled laws must be the pseudo-inverse and saturation
+        (``[allocation] method = "clip"``): a vehicle whose file asks for the bounded
+        least-squares QP is refused, since the QP runs in Python (the numpy-batched MPC solves
+        it per vehicle).  "clip": every vehicle's pseudo-inverse and saturation
         (`clip_allocator`), whatever its file says.
     lanes : int, optional
         Vehicles per chunk (default: `LANES`, fewer for a small batch so that every core has work).
@@ -312,7 +331,8 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
     k_rec = _record_every(record_every)
     if allocation not in (None, "clip"):
         raise InputError(f"simulate_batch: allocation = {allocation!r}; give None (each vehicle's own) or 'clip'")
-    _check_batch(vehicles, controllers, scenarios)
+    # None: every controller is compiled; else the numpy-batched law of them all
+    law = _check_batch(vehicles, controllers, scenarios)
     sc0 = scenarios[0]
     v0 = vehicles[0]
     nx, n = v0.n_states, v0.n_thrusters
@@ -333,12 +353,15 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
                              "'thrust'")
     tau_lane = [c.output_kind == "tau_c" for c in controllers]
     nuc = max(6 if t else n for t in tau_lane)
-    params, tpinv, mems, cpars, codes = [], [], [], [], []
+    params, tpinv, mems, cpars, codes, allocators = [], [], [], [], [], []
     for k, (v, c, sc) in enumerate(zip(vehicles, controllers, scenarios)):
         params.append(v.params if sc.tether else v.params._replace(tether_on=0))
+        allocators.append(None)
         if tau_lane[k]:
             alloc = clip_allocator(v) if allocation == "clip" else v.allocator
-            if alloc.method == "qp":
+            # the numpy-batched loop runs in Python: there each lane's QP is solved as `simulate` does
+            allocators[k] = alloc
+            if alloc.method == "qp" and law is None:
                 raise InputError(f"simulate_batch: vehicle {k} ({v.name}) allocates by bounded least squares "
                                  "(its file's [allocation] method 'qp', solved by daqp in Python); a batch runs "
                                  "the pseudo-inverse and saturation: pass allocation='clip' (rovlab.sim.batch."
@@ -347,6 +370,8 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
         else:
             tpinv.append(np.zeros((n, 6)))
         c.reset()
+        if law is not None:
+            continue
         cd, mem, cpar = kernel_of(c)
         mem, cpar = np.array(mem, float), np.ascontiguousarray(cpar, dtype=float)
         _check_kernel(c, int(cd), mem, cpar, v, 6 if tau_lane[k] else n)
@@ -369,13 +394,18 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
         a = np.stack([rows[i] for i in idx])                            # (C L, ...)
         return np.ascontiguousarray(np.moveaxis(a.reshape((C, L) + a.shape[1:]), 1, -1))
 
+    X0s = [sc.initial_state(nx) for sc in scenarios]
+    X = lanes_of(X0s)
+    SC = lanes_of([_scenario_table(sc, x0) for sc, x0 in zip(scenarios, X0s)])
+    if law is not None:
+        from rovlab.sim.batch_lockstep import run_lockstep
+
+        return run_lockstep(law, vehicles, controllers, scenarios, P, SC, X, tpinv, allocators, nuc, k_rec, L,
+                            progress)
     MEM, CPAR = lanes_of(mems), lanes_of(cpars)
     CODES = np.ascontiguousarray(np.array([codes[i] for i in idx], np.int64).reshape(C, L))
     TPINV = lanes_of(tpinv)
     TAU = np.ascontiguousarray(np.array([tau_lane[i] for i in idx]).reshape(C, L))
-    X0s = [sc.initial_state(nx) for sc in scenarios]
-    X = lanes_of(X0s)
-    SC = lanes_of([_scenario_table(sc, x0) for sc, x0 in zip(scenarios, X0s)])
 
     ns, nsub, h, cdt = sc0.n_samples, sc0.substeps, sc0.dt, sc0.controller_dt
     rec = recorded_steps(sc0.n_steps, k_rec)
@@ -415,8 +445,9 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
         q0 = int(np.searchsorted(rec_samples, a + m - 1, side="right"))
         if progress:
             progress((a + m) / ns)
-    return _assemble(vehicles, controllers, scenarios, rec, rec_samples, XR, CMDR, UCR, REFR, DISR, NSAT, FIRST,
-                     STATUS, B, L, tau_lane, k_rec)
+    return _assemble(vehicles, controllers, scenarios, rec, rec_samples, _unlane(XR, B), _unlane(CMDR, B),
+                     _unlane(UCR, B), _unlane(REFR, B), _unlane(DISR, B), NSAT.reshape(-1)[:B], FIRST.reshape(-1)[:B],
+                     STATUS.reshape(-1)[:B], L, tau_lane, k_rec)
 
 
 def _scenario_table(sc: Scenario, x0: np.ndarray) -> np.ndarray:
@@ -441,25 +472,33 @@ def _unlane(A, B):
     return np.moveaxis(A, 3, 1).reshape(C * L, r, k)[:B]
 
 
-def _assemble(vehicles, controllers, scenarios, rec, rec_samples, XR, CMDR, UCR, REFR, DISR, NSAT, FIRST, STATUS,
-              B, L, tau_lane, k_rec) -> "BatchResult":
+#: the signal code of a divergence in the controller's output (`rovlab.sim.batch_lockstep`)
+CONTROLLER_OUTPUT = 999
+
+
+def _signal_name(vehicle, code: int) -> str:
+    """The signal of a status code ``step * 1000 + code`` (code: 1 + state index, or `CONTROLLER_OUTPUT`)."""
+    return "controller output" if code == CONTROLLER_OUTPUT else vehicle.state_names[code - 1]
+
+
+def _assemble(vehicles, controllers, scenarios, rec, rec_samples, X, CMDs, UCs, REFs, DISs, nsat, first, status,
+              L, tau_lane, k_rec, infeasible=None, limited=None) -> "BatchResult":
+    """The BatchResult of the records (vehicle-major: X (B, recorded steps, nx), the others
+    (B, recorded samples, k); per vehicle the saturated samples, the first, the status)."""
     import xarray as xr
 
+    B = len(vehicles)
     sc0 = scenarios[0]
     v0 = vehicles[0]
     n = v0.n_thrusters
     nsub = sc0.substeps
     ns = sc0.n_samples
-    X = _unlane(XR, B)
     # the sample held over each recorded step (the last step with the last sample)
     si = np.searchsorted(rec_samples, np.minimum(rec // nsub, ns - 1))
-    CMD = _unlane(CMDR, B)[:, si]
-    UC = _unlane(UCR, B)[:, si]
-    REF = _unlane(REFR, B)[:, si]
-    DIS = _unlane(DISR, B)[:, si]
-    status = STATUS.reshape(-1)[:B]
-    nsat = NSAT.reshape(-1)[:B]
-    first = FIRST.reshape(-1)[:B]
+    CMD = CMDs[:, si]
+    UC = UCs[:, si]
+    REF = REFs[:, si]
+    DIS = DISs[:, si]
     F = np.empty_like(CMD)
     tau = np.empty((B, rec.size, 6))
     tether_any = any(sc.tether for sc in scenarios)
@@ -518,8 +557,14 @@ def _assemble(vehicles, controllers, scenarios, rec, rec_samples, XR, CMDR, UCR,
     data["first_saturation_time"] = ("vehicle", np.where(first >= 0, first * sc0.controller_dt, np.nan),
                                      {"units": "s"})
     data["diverged_time"] = ("vehicle", diverged_t, {"units": "s", "long_name": "time of divergence (NaN: none)"})
-    data["diverged_signal"] = ("vehicle", np.array(
-        ["" if not s else (v0.state_names[(int(s) % 1000) - 1]) for s in status], dtype=str))
+    if limited is not None:
+        data["allocation_limited_samples"] = ("vehicle", np.asarray(limited, np.int64), {
+            "long_name": "samples whose generalised force the bounded least-squares allocation could not meet"})
+    data["diverged_signal"] = ("vehicle", np.array(["" if not s else _signal_name(v0, int(s) % 1000) for s in status],
+                                                   dtype=str))
+    if infeasible is not None:
+        data["controller_infeasible_steps"] = ("vehicle", np.asarray(infeasible, np.int64), {
+            "long_name": "block-samples whose hard constraints could not be met (softened or clipped)"})
     attrs = {
         "rovlab_version": rovlab.__version__,
         "controller": getattr(controllers[0], "name", type(controllers[0]).__name__),
@@ -527,7 +572,8 @@ def _assemble(vehicles, controllers, scenarios, rec, rec_samples, XR, CMDR, UCR,
         "controller_samples": ns, "record_every": k_rec, "record_interval": k_rec * sc0.dt,
         "thruster_model": v0.thruster_model, "lanes": L,
         "vehicle_sha256": json.dumps([v.sha256 for v in vehicles]) if B <= 64 else "per vehicle: see vehicles",
-        "compiled_loop": 1, "batched": 1,
+        # the numpy-batched laws (the MPC: its QPs in Python) step in Python around the compiled model
+        "compiled_loop": int(infeasible is None), "batched": 1,
     }
     ds = xr.Dataset(data_vars=data, coords=coords, attrs=attrs)
     return BatchResult(ds, tuple(vehicles), tuple(scenarios), tuple(controllers), groups)
@@ -600,11 +646,25 @@ class BatchResult:
                 "vehicle_source": v.source, "thruster_model": v.thruster_model,
                 "controller": getattr(self.controllers[b], "name", "controller"), "scenario": sc.name,
                 "dt": sc.dt, "controller_dt": sc.controller_dt, "seed": sc.seed,
-                "tether": sc.tether_model if sc.tether else "none", "compiled_loop": 1, "batched": 1,
+                "tether": sc.tether_model if sc.tether else "none",
+                "compiled_loop": int(self.dataset.attrs["compiled_loop"]), "batched": 1,
                 "controller_samples": int(self.dataset.attrs["controller_samples"]), "saturated_samples": nsat,
                 "record_every": int(self.dataset.attrs["record_every"]),
                 "record_interval": float(self.dataset.attrs["record_interval"]),
                 "scenario_json": json.dumps(sc.to_dict(), sort_keys=True)}
+        if "allocation_limited_samples" in ds:
+            n_lim = int(ds["allocation_limited_samples"].values[b])
+            prov["allocation_limited_samples"] = n_lim
+            if n_lim:
+                events.append(f"allocation limited in {n_lim} of {prov['controller_samples']} samples: the commanded "
+                              "generalised force could not be met within the thrust limits (bounded least squares, "
+                              "rovlab.model.allocation)")
+        if "controller_infeasible_steps" in ds:
+            n_inf = int(ds["controller_infeasible_steps"].values[b])
+            prov["controller_infeasible_steps"] = n_inf
+            if n_inf:
+                events.append(f"controller constraints infeasible in {n_inf} block-samples (softened or clipped, "
+                              "never violated at the actuator)")
         if np.isfinite(div_t):
             events.append(f"diverged at t = {div_t:.4g} s ({div_s}); the record stops there")
         return SimResult(time=time[rows], groups=groups, provenance=prov, events=tuple(events))
@@ -612,9 +672,11 @@ class BatchResult:
 
 # ------------------------------------------------------------------ stepping from outside
 @njit(cache=True, parallel=True)
-def _advance(X, P, SC, U, TPINV, TAU, s, nsub, h, cdt, bounds, STATUS, NSAT):
-    """One controller sample of every chunk with the commands ``U`` (C, m, L) held: thrust
-    demands, or generalised forces mapped by the pseudo-inverse where ``TAU`` (C, L)."""
+def _advance(X, P, SC, U, TPINV, TAU, s, k0, nsub, h, cdt, bounds, STATUS, NSAT):
+    """``nsub`` RK4 steps of every chunk in sample ``s`` with the commands ``U`` (C, m, L) held:
+    thrust demands, or generalised forces mapped by the pseudo-inverse where ``TAU`` (C, L).
+    ``k0`` is the global step before the first (a divergence is reported at its step);
+    ``NSAT`` counts the lanes' samples with a saturated thruster."""
     C, nx, L = X.shape
     n = P.T.shape[2]
     for c in prange(C):
@@ -633,8 +695,9 @@ def _advance(X, P, SC, U, TPINV, TAU, s, nsub, h, cdt, bounds, STATUS, NSAT):
             for i in range(n):
                 if CMD[i, b] > p.f_max[i, b] or CMD[i, b] < p.f_min[i, b]:
                     NSAT[c, b] += 1
+                    break
         for sub in range(nsub):
-            _step_lanes(x, CMD, D, p, h, K, xt, w, xn, s * nsub + sub + 1, bounds, STATUS[c])
+            _step_lanes(x, CMD, D, p, h, K, xt, w, xn, k0 + sub + 1, bounds, STATUS[c])
 
 
 class BatchPlant:
@@ -738,7 +801,7 @@ class BatchPlant:
         if U.shape != (self.B, self.n_commands):
             raise InputError(f"BatchPlant.step: commands of shape {U.shape}; needs ({self.B}, {self.n_commands})")
         s = int(self.samples.max()) if self.B else 0
-        _advance(self._X, self._P, self._SC, self._to_lanes(U), self._TPINV, self._TAU, s,
+        _advance(self._X, self._P, self._SC, self._to_lanes(U), self._TPINV, self._TAU, s, s * self.substeps,
                  self.substeps, self.dt, self.controller_dt, BOUNDS, self._status, self._nsat)
         self.samples += 1
         return self.states

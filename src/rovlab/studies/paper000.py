@@ -458,7 +458,7 @@ def table1(ctx: StudyContext) -> StageOutput:
     spd, a, b = sc.current
     fig.suptitle(f"Fig. 18: velocity responses under a {spd:g} m/s current (attack {np.degrees(a):.0f} deg, "
                  f"sideslip {np.degrees(b):.0f} deg), station-keeping step", fontsize=10)
-    fig.tight_layout()
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     verdict = {}
     for k in NORMS:
         best = t1["ranking"][k][0]
@@ -738,46 +738,47 @@ def sweep_values(vehicle, name, params, quick, extra=None):
 def gain_sweeps(ctx: StudyContext) -> StageOutput:
     """Two-norm of the velocity response against each gain, one at a time (paper 000 Figs 19-22).
 
-    Runs on `rovlab.studies.sweep` (dask.distributed, one LocalCluster for the four sweeps); the raw case
-    files are kept in the report under ``sweeps/``.
+    Runs on the sweep engine (`rovlab.studies.sweep`: case files, resume) in this process: each
+    sweep's cases of one controller structure as one batch (the compiled laws in the compiled
+    batched loop, the MPC's in the numpy-batched one), about 6 s of work for the 78 cases, which
+    worker processes would add their start to while the report's figures take the other core.
+    The raw case files are kept in the report under ``sweeps/``.
     """
     import json
 
     from rovlab.plot._figure import subplots
-    from dask.distributed import LocalCluster
 
     from rovlab.studies.sweep import load_sweep_spec, run_sweep
+    from rovlab.studies.sweep.engine import IN_PROCESS
 
     root = ctx.figures.parent / "sweeps"
     root.mkdir(parents=True, exist_ok=True)
     duration = 15.0 if ctx.quick else 60.0
     results, out = {}, StageOutput({})
-    # ":0": no fixed dashboard port (8787 may be taken)
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
-        for label, (name, params) in SWEPT.items():
-            values, fixed = sweep_values(ctx.vehicle, name, params, ctx.quick)
-            spec_path = root / f"{name}.toml"
-            over = [f"duration = {duration}"]
-            if params is None:
-                over.append(f"nu_ref = {_toml_value(list(velocity_setpoint(ctx.vehicle)))}")
-            lines = [f"# written by rovlab reproduce for {ctx.vehicle.name}", f"vehicle = {_toml_value(_vehicle_file(ctx.vehicle))}",
-                     f'controller = "{name}"', 'scenario = "current"', "", "[controller_params]",
-                     *[f"{k} = {_toml_value(v)}" for k, v in fixed.items()], "",
-                     "[scenario_overrides]", *over, "", "[sweep]", "one_at_a_time = true", "", "[grid]"]
-            lines += [f'"controller.{k}" = {_toml_value([g for _, g in vs])}' for k, vs in values.items()]
-            spec_path.write_text("\n".join(lines) + "\n")
-            spec = load_sweep_spec(spec_path)
-            run_sweep(spec, root / name, scheduler=cluster.scheduler_address)
-            per = {}
-            for case in spec.cases():
-                rec = json.loads((root / name / "cases" / f"{case.case_id}.json").read_text())
-                k = case.varied.split(".", 1)[1]
-                shown = next(sv for sv, g in values[k] if _toml_value(g) == _toml_value(case.params[case.varied]))
-                two = (sum(rec["metrics"]["two_norm"].values()) if rec["status"] == "ok" else None)
-                per.setdefault(k, []).append({"value": shown, "two_norm": two,
-                                              "stable": rec["status"] == "ok" and rec["metrics"]["stable"],
-                                              **({} if rec["status"] == "ok" else {"error": rec["error"]})})
-            results[label] = per
+    for label, (name, params) in SWEPT.items():
+        values, fixed = sweep_values(ctx.vehicle, name, params, ctx.quick)
+        spec_path = root / f"{name}.toml"
+        over = [f"duration = {duration}"]
+        if params is None:
+            over.append(f"nu_ref = {_toml_value(list(velocity_setpoint(ctx.vehicle)))}")
+        lines = [f"# written by rovlab reproduce for {ctx.vehicle.name}", f"vehicle = {_toml_value(_vehicle_file(ctx.vehicle))}",
+                 f'controller = "{name}"', 'scenario = "current"', "", "[controller_params]",
+                 *[f"{k} = {_toml_value(v)}" for k, v in fixed.items()], "",
+                 "[scenario_overrides]", *over, "", "[sweep]", "one_at_a_time = true", "", "[grid]"]
+        lines += [f'"controller.{k}" = {_toml_value([g for _, g in vs])}' for k, vs in values.items()]
+        spec_path.write_text("\n".join(lines) + "\n")
+        spec = load_sweep_spec(spec_path)
+        run_sweep(spec, root / name, scheduler=IN_PROCESS)
+        per = {}
+        for case in spec.cases():
+            rec = json.loads((root / name / "cases" / f"{case.case_id}.json").read_text())
+            k = case.varied.split(".", 1)[1]
+            shown = next(sv for sv, g in values[k] if _toml_value(g) == _toml_value(case.params[case.varied]))
+            two = (sum(rec["metrics"]["two_norm"].values()) if rec["status"] == "ok" else None)
+            per.setdefault(k, []).append({"value": shown, "two_norm": two,
+                                          "stable": rec["status"] == "ok" and rec["metrics"]["stable"],
+                                          **({} if rec["status"] == "ok" else {"error": rec["error"]})})
+        results[label] = per
     fig, axes = subplots(1, len(results), figsize=(4.2 * len(results), 3.8))
     for ax, (label, per) in zip(np.atleast_1d(axes), results.items()):
         for k, pts in per.items():
@@ -790,8 +791,8 @@ def gain_sweeps(ctx: StudyContext) -> StageOutput:
         ax.set_xscale("log")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7)
-    fig.suptitle("Figs 19-22: one-at-a-time sweeps under current (rovlab.studies.sweep on dask)", fontsize=10)
-    fig.tight_layout()
+    fig.suptitle("Figs 19-22: one-at-a-time sweeps under current (rovlab.studies.sweep, batched)", fontsize=10)
+    fig.set_layout_engine("tight")  # applied when the figure is drawn
     stage_figure(ctx, fig, "fig19_22_gain_sweeps", "Figs 19-22: two-norm of the velocity response against each "
           "parameter, one at a time, for the MPC, PID, SMC and P-PI", out)
     out.results = {"gain_sweeps": results}
@@ -849,5 +850,5 @@ STAGES = (
     Stage("robust", "Robust analysis and the current sweep (Figs 10-14)", robust),
     Stage("scaling_mpc", "Decentralized MPC with each design scaling (Figs 15-17)", scaling_comparison),
     Stage("table1", "MPC against PID, fuzzy, SMC and P-PI under current (Fig. 18, Table 1)", table1),
-    Stage("gain_sweeps", "One-at-a-time gain sweeps on dask (Figs 19-22)", gain_sweeps),
+    Stage("gain_sweeps", "One-at-a-time gain sweeps on the batched sweep engine (Figs 19-22)", gain_sweeps),
 )

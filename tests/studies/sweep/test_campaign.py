@@ -52,6 +52,39 @@ def test_batched_records_equal_the_case_by_case_records(tmp_path):
         assert a == b, c.case_id
 
 
+MPC_SPEC = """\
+controller = "mpc-velocity"
+scenario = "current"
+
+[scenario_overrides]
+duration = 3.0
+nu_ref = [0.1, 0.1, 0.05, 0.0, 0.0, 0.0]
+
+[monte_carlo]
+n = {n}
+seed = 2
+"vehicle.damping" = {{uniform = [0.8, 1.2]}}
+"controller.N" = {{integers = [2, 5]}}
+"""
+
+
+def test_batched_mpc_records_equal_the_case_by_case_records(tmp_path):
+    """The constrained MPC batched in numpy (`rovlab.control.batched`), its cases grouped by
+    structure (N drawn: several Laguerre orders in one task): records equal `run_case`'s."""
+    from rovlab.studies.sweep.engine import _batchable
+
+    spec = load_sweep_spec(_spec(tmp_path, n=8, text=MPC_SPEC))
+    cases = spec.cases()
+    assert _batchable(spec, cases)
+    batched = run_cases(spec, cases)
+    assert len({c.params["controller.N"] for c in cases}) > 1
+    for c, b in zip(cases, batched):
+        a = run_case(spec, c)
+        a.pop("seconds"), b.pop("seconds")
+        assert a == b, c.case_id
+        assert a["status"] == "ok"
+
+
 def test_draws_respect_bounds_and_the_named_limit(tmp_path):
     from rovlab.model.vehicle import Vehicle
     from rovlab.sim.holding import station_keeping_limit

@@ -642,7 +642,22 @@ class LaguerreMPC:
             if (Me - hi).max() > tol or (lo - Me).max() > tol:
                 solved = True
                 eta, status = self._solve_qp(f, eta, lo, hi)
-        udot = self.L0T @ eta
+        u, udot = self.apply_bounds(self.L0T @ eta, u_prev)
+        if status != "optimal":
+            self.infeasible_count_ += 1
+            log.debug("LaguerreMPC t=%.4g: constraints infeasible, %s", t, status)
+        self.u_ = u
+        self.last_udot_ = udot
+        self.last_eta_ = eta
+        self.last_status_ = status
+        self.last_qp_solved_ = solved
+        self.n_steps_ += 1
+        return u.copy()
+
+    def apply_bounds(self, udot, u_prev):
+        """``(u, u')``: the rate ``u'`` of the law clipped at the rate bounds, ``u = u_prev + u' dt``
+        clipped at the amplitude bounds (and ``u'`` the rate that then applies).  Elementwise, so
+        it serves a stack of lanes with the same bounds' shapes (`rovlab.control.mpc.batch`)."""
         if self._has_rate:
             # the rate bound is an actuator limit: enforced on whatever the law produced (a
             # softened QP, an optimum accepted within the QP tolerance, constraint instants
@@ -654,16 +669,7 @@ class LaguerreMPC:
             # amplitude wins over rate: only from a u_prev outside the box (reset(u0) beyond it)
             # can this clip make the applied rate exceed its bound (documented above)
             udot = (u - u_prev) / self.dt
-        if status != "optimal":
-            self.infeasible_count_ += 1
-            log.debug("LaguerreMPC t=%.4g: constraints infeasible, %s", t, status)
-        self.u_ = u
-        self.last_udot_ = udot
-        self.last_eta_ = eta
-        self.last_status_ = status
-        self.last_qp_solved_ = solved
-        self.n_steps_ += 1
-        return u.copy()
+        return u, udot
 
     def _solve_qp(self, f, eta_unc, lo, hi):
         tol = self._feas_tol

@@ -47,7 +47,7 @@ from rovlab.studies.sweep.folder import SweepFolder
 from rovlab.studies.sweep.spec import SPEC_FORMAT, Case, SweepSpec, _plain, load_sweep_spec
 
 __all__ = ["SweepSummary", "FunctionSweep", "run_sweep", "run_case", "run_function_case", "run_batch",
-           "case_inputs", "summary_row", "DEFAULT_BATCH_SECONDS"]
+           "case_inputs", "summary_row", "DEFAULT_BATCH_SECONDS", "IN_PROCESS"]
 
 _log = logging.getLogger("rovlab")
 
@@ -56,6 +56,8 @@ DEFAULT_BATCH_SECONDS = 0.05
 #: batches in flight per worker thread: one running and one waiting, so no worker idles while a
 #: result travels back and the next batch is sent
 BATCHES_PER_WORKER = 2
+#: `run_sweep`'s scheduler that runs the tasks in the calling process
+IN_PROCESS = "in-process"
 #: the most cases one task carries, however cheap a case is (bounds the work lost with a worker)
 MAX_BATCH = 500
 #: retries of a task that raises (a case's own exception is recorded, not raised, so this covers
@@ -351,8 +353,9 @@ def run_cases(spec: SweepSpec, cases: list[Case]) -> list[dict]:
     controller runs compiled (`rovlab.control.kernels`) batched (`rovlab.sim.batch.simulate_batch`)
     per time grid and record interval: the batched run of a vehicle equals its single run bit for
     bit, so the records are those `run_case` writes, only faster.  The constrained MPC (its QP in
-    Python) runs case by case.
+    Python) is batched in numpy (`rovlab.control.batched`) among the cases of one structure.
     """
+    from rovlab.control.batched import batch_key
     from rovlab.control.kernels import kernel_of
 
     if len(cases) < 2:
@@ -368,28 +371,38 @@ def run_cases(spec: SweepSpec, cases: list[Case]) -> list[dict]:
             rec["seconds"] = time.perf_counter() - t0
             records[c.case_id] = rec
             continue
-        batchable = (kernel_of(ctrl) is not None and not (sc.tether and sc.tether_model == "solver")
+        # a numpy-batched law (the MPC) pays off only among controllers of one structure
+        # (`batch_key`): those are batched together, each other structure on its own
+        numpy_law = None if kernel_of(ctrl) is not None else batch_key(ctrl)
+        batchable = ((kernel_of(ctrl) is not None or numpy_law is not None)
+                     and not (sc.tether and sc.tether_model == "solver")
                      and (ctrl.output_kind != "tau_c" or plant.allocator.method == "clip"))
         if not batchable:
             records[c.case_id] = run_case(spec, c)
             continue
-        key = (sc.dt, sc.controller_dt, sc.duration, k, plant.n_thrusters, plant.thruster_model)
+        key = (sc.dt, sc.controller_dt, sc.duration, k, plant.n_thrusters, plant.thruster_model, numpy_law)
         prepared.setdefault(key, []).append((c, rec, plant, ctrl, sc, time.perf_counter() - t0))
     for key, group in prepared.items():
+        if len(group) == 1 and key[-1] is not None:
+            # a numpy-batched law alone: the single loop is the cheaper (no batch bookkeeping)
+            records[group[0][0].case_id] = run_case(spec, group[0][0])
+            continue
         _run_group(spec, group, key[3], records)
     return [records[c.case_id] for c in cases]
 
 
 def _batchable(spec, cases: list[Case]) -> bool:
-    """Whether the cases' controller runs compiled (then a task's cases run as one batch): its
-    design for the first case, tried here once."""
+    """Whether the cases' controller runs compiled or numpy-batched (then a task's cases run as
+    one batch): its design for the first case, tried here once."""
+    from rovlab.control.batched import batched
     from rovlab.control.kernels import kernel_of
 
     if isinstance(spec, FunctionSweep) or not cases:
         return False
     try:
         ctrl_params, sc, _ = case_inputs(spec, cases[0].params)
-        return kernel_of(_controller(spec, sc.controller_dt, ctrl_params)) is not None
+        ctrl = _controller(spec, sc.controller_dt, ctrl_params)
+        return kernel_of(ctrl) is not None or batched([ctrl]) is not None
     except Exception:  # noqa: BLE001 - the case itself will report what is wrong with it
         return False
 
@@ -543,11 +556,13 @@ def _run_on_cluster(client, spec: SweepSpec, pending: list[Case], write: Callabl
     batched = _batchable(spec, pending)
 
     def batch_size() -> int:
-        tail = math.ceil(len(queue) / (BATCHES_PER_WORKER * slots))
         if batched:
-            # the cases of a task run as one batch of the compiled closed loop (`run_cases`), whose
-            # cost per case falls with the batch: as large as keeps every worker busy to the end
-            return max(1, min(tail, MAX_BATCH))
+            # the cases of a task run as one batch of the closed loop (`run_cases`), whose cost per
+            # case falls with the batch (the numpy-batched MPC's above all: its cost is numpy's
+            # per-call overhead, shared by the batch): one task per worker while the queue is
+            # short, none larger than keeps every worker busy to the end
+            return max(1, min(math.ceil(len(queue) / slots), MAX_BATCH))
+        tail = math.ceil(len(queue) / (BATCHES_PER_WORKER * slots))
         if not warm_times:
             return 1
         t_case = statistics.median(warm_times[-200:])
@@ -752,7 +767,10 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
         Address of a running dask scheduler (``tcp://HOST:8786``).  Default: start a
         ``LocalCluster`` of ``workers`` single-threaded worker processes and close it at the end;
         a cluster given by address is left running (only this sweep's tasks are cancelled if it
-        is interrupted).
+        is interrupted).  ``"in-process"`` (`IN_PROCESS`): no dask, the same tasks run here one
+        after the other (a batched controller's cases together): for a sweep of a few seconds,
+        which starting and warming worker processes would cost more than it saves (``rovlab
+        reproduce`` runs its gain sweeps so while its figures are saved on the other core).
     workers : int, optional
         Worker processes of the local cluster (default 2); not allowed with ``scheduler``.
     batch_seconds : float, default 0.05
@@ -796,6 +814,8 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
     """
     if not isinstance(spec, (SweepSpec, FunctionSweep)):
         spec = load_sweep_spec(spec)
+    if scheduler == IN_PROCESS and workers is not None:
+        raise InputError(f"workers is for the local cluster; scheduler = {IN_PROCESS!r} runs in this process")
     if scheduler is not None and workers is not None:
         raise InputError(f"workers is for the local cluster; the cluster at {scheduler} has its own workers")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
@@ -852,7 +872,19 @@ def _run_in(folder: SweepFolder, spec, out: Path, scheduler, workers, batch_seco
         if progress is not None:
             progress(done, total)
 
-    if pending:
+    if pending and scheduler == IN_PROCESS:
+        _run_here(spec, pending, write)
+    elif pending:
         with _dask_client(scheduler, workers) as client:
             _run_on_cluster(client, spec, pending, write, float(batch_seconds), out)
     return _write_summary(spec, out, cases, n_skipped)
+
+
+def _run_here(spec, pending: list[Case], write: Callable[[dict], None]) -> None:
+    """The ``scheduler="in-process"`` run: the tasks a cluster would get, here, one after the
+    other (a batched law's cases as batches of up to `MAX_BATCH`, the others one by one), each
+    record written as its task ends, so an interrupted run resumes the same way."""
+    size = MAX_BATCH if _batchable(spec, pending) else 1
+    for i in range(0, len(pending), size):
+        for rec in run_batch(spec, pending[i:i + size])["records"]:
+            write(rec)
