@@ -85,6 +85,69 @@ def test_batched_mpc_records_equal_the_case_by_case_records(tmp_path):
         assert a["status"] == "ok"
 
 
+FIELDS_SPEC = """\
+controller = "pd"
+scenario = "current"
+
+[scenario_overrides]
+duration = 4.0
+record_every = 0.5
+
+[monte_carlo]
+n = {n}
+seed = 7
+"vehicle.thrusters.0.max_thrust" = {{uniform = [60.0, 90.0]}}
+"vehicle.damping.linear.1" = {{loguniform = [500.0, 1500.0]}}
+"vehicle.added_mass" = {{uniform = [0.8, 1.2]}}
+"""
+
+
+def test_vehicle_file_fields_are_drawn_and_simulated(tmp_path):
+    """A draw over vehicle-file fields (by dotted path): each case simulates the vehicle file with
+    its drawn values (then the added-mass factor), the design stays nominal, and the batched
+    records equal the case-by-case ones."""
+    from rovlab.studies.sweep.engine import _case_run, _nominal_vehicle
+
+    spec = load_sweep_spec(_spec(tmp_path, n=6, text=FIELDS_SPEC))
+    cases = spec.cases()
+    nominal = _nominal_vehicle(spec)
+    for c in cases:
+        plant, ctrl, sc, _ = _case_run(spec, c)
+        assert plant.spec.thrusters[0].max_thrust == c.params["vehicle.thrusters.0.max_thrust"]
+        assert plant.spec.damping.linear[1] == c.params["vehicle.damping.linear.1"]
+        assert plant.params.f_max[0] == pytest.approx(c.params["vehicle.thrusters.0.max_thrust"])
+        # the added-mass factor on top of the drawn file
+        np.testing.assert_allclose(plant.M_A, plant.with_fields({}).M_A * c.params["vehicle.added_mass"], rtol=1e-12)
+        assert nominal.spec.damping.linear[1] != plant.spec.damping.linear[1]
+    batched = run_cases(spec, cases)
+    for c, b in zip(cases, batched):
+        a = run_case(spec, c)
+        a.pop("seconds"), b.pop("seconds")
+        assert a == b, c.case_id
+
+
+@pytest.mark.parametrize("entry, says", [
+    ('"vehicle.rigid_body.mas" = {uniform = [1.0, 2.0]}', "names no field of the vehicle file (rigid_body has"),
+    ('"vehicle.damping.linear" = {uniform = [1.0, 2.0]}', "holds list"),
+    ('"vehicle.thrusters.9.max_thrust" = {uniform = [1.0, 2.0]}', "index 9 beyond the 4 entries"),
+    ('"vehicle.name" = {uniform = [1.0, 2.0]}', "not a number"),
+])
+def test_a_vehicle_field_that_is_no_number_is_named(tmp_path, entry, says):
+    p = tmp_path / "bad.toml"
+    p.write_text(f'controller = "pd"\n[monte_carlo]\nn = 2\n{entry}\n')
+    with pytest.raises(InputError, match="monte_carlo") as err:
+        load_sweep_spec(p)
+    assert says in str(err.value) and str(p) in str(err.value)
+
+
+def test_a_grid_value_the_vehicle_file_refuses_is_named(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text('controller = "pd"\n[grid]\n"vehicle.thrusters.0.max_thrust" = [50.0, -3.0]\n')
+    with pytest.raises(InputError, match=r'grid."vehicle.thrusters.0.max_thrust": value -3.0') as err:
+        load_sweep_spec(p)
+    assert "greater than 0" in str(err.value)
+
+
 def test_draws_respect_bounds_and_the_named_limit(tmp_path):
     from rovlab.model.vehicle import Vehicle
     from rovlab.sim.holding import station_keeping_limit

@@ -331,7 +331,7 @@ BAD_SPECS = [
     ('controller = "pid"\n[grid]\n"controller.Kq" = [1]\n', 'grid."controller.Kq"', "no design parameter 'Kq'"),
     ('controller = "pd"\n[grid]\n"controller.lam" = [1]\n', 'grid."controller.lam"', "no design parameter 'lam'.*Kp"),
     ('controller = "pid"\n[grid]\n"scenario.speed" = [1]\n', 'grid."scenario.speed"', "unknown scenario field"),
-    ('controller = "pid"\n[grid]\n"vehicle.mass" = [1]\n', 'grid."vehicle.mass"', "unknown vehicle parameter"),
+    ('controller = "pid"\n[grid]\n"vehicle.mass" = [1]\n', 'grid."vehicle.mass"', "names no field of the vehicle file"),
     ('controller = "pid"\n[grid]\n"controller.Kp" = []\n', 'grid."controller.Kp"', "empty list"),
     ('controller = "pid"\n[grid]\n"controller.Kp" = 100\n', 'grid."controller.Kp"', "must be a list"),
     ('controller = "pid"\n[grid]\n"controller.Kp" = ["big"]\n', 'grid."controller.Kp"', "needs a number or a list of numbers"),

@@ -44,7 +44,7 @@ from pathlib import Path
 from rovlab.errors import InputError, RovlabError
 from rovlab._io import _final_path, atomic_write, atomic_write_json, atomic_write_text
 from rovlab.studies.sweep.folder import SweepFolder
-from rovlab.studies.sweep.spec import SPEC_FORMAT, Case, SweepSpec, _plain, load_sweep_spec
+from rovlab.studies.sweep.spec import SPEC_FORMAT, VEHICLE_FACTORS, Case, SweepSpec, _plain, load_sweep_spec
 
 __all__ = ["SweepSummary", "FunctionSweep", "run_sweep", "run_case", "run_function_case", "run_batch",
            "case_inputs", "summary_row", "DEFAULT_BATCH_SECONDS", "IN_PROCESS"]
@@ -106,6 +106,30 @@ def _tethered_vehicle(spec: SweepSpec):
     return v
 
 
+_FIELD_VEHICLES: OrderedDict = OrderedDict()
+
+
+def _field_vehicle(spec: SweepSpec, fields: dict, tether_fit: bool):
+    """The nominal vehicle with a case's vehicle-file fields (`Vehicle.with_fields`: validated
+    as the file would be, so a drawn value the file's rules refuse fails its case with the
+    field named) and, for a tether scenario, its own tether fit (the drawn field may move the
+    tether).  A few are cached: a grid repeats its values."""
+    key = (spec.vehicle_sha256, json.dumps(fields, sort_keys=True, default=str), tether_fit)
+    v = _FIELD_VEHICLES.get(key)
+    if v is None:
+        v = _nominal_vehicle(spec).with_fields(fields)
+        if tether_fit:
+            from rovlab.sim.tether import with_tether
+
+            v = with_tether(v)
+        _FIELD_VEHICLES[key] = v
+        while len(_FIELD_VEHICLES) > 16:
+            _FIELD_VEHICLES.popitem(last=False)
+    else:
+        _FIELD_VEHICLES.move_to_end(key)
+    return v
+
+
 def _controller(spec: SweepSpec, dt: float, params: dict):
     """The controller of a case, designed on the nominal vehicle (as paper 001's Table 2: the
     design does not know the perturbation or the tether it is tested against)."""
@@ -140,7 +164,9 @@ def case_inputs(spec: SweepSpec, params: dict):
         The spec's base scenario with the case's ``scenario.*`` values; ``scenario.current_speed``
         replaces the current's speed and keeps its attack and sideslip.
     factors : dict
-        ``added_mass`` and ``damping`` factors for `Vehicle.perturbed` (1.0 unless swept).
+        ``added_mass`` and ``damping`` factors for `Vehicle.perturbed` (1.0 unless swept), and
+        the vehicle-file fields the case sets (``vehicle.<dotted path>``: path -> value, for
+        `Vehicle.with_fields`).
 
     Raises
     ------
@@ -170,14 +196,16 @@ def _holding(plant, sc, loop: str):
     if loop != "position" and np.any(sc.nu_ref):
         return None
     key = (id(plant), json.dumps(sc.to_dict(), sort_keys=True, default=str))
-    hd = _HOLDING.get(key)
-    if hd is None:
+    # the entry keeps its plant alive: the id of a plant freed after its case would otherwise be
+    # reused by the next case's (another perturbation, other drawn fields) and hit its demand
+    plant_hd = _HOLDING.get(key)
+    if plant_hd is None or plant_hd[0] is not plant:
         # a velocity loop holding nu = 0 stays where it starts
         start = np.zeros(6) if sc.x0 is None else np.asarray(sc.x0, float)[6:12]
-        hd = _HOLDING[key] = holding_demand(plant, sc, eta=None if loop == "position" else start)
+        plant_hd = _HOLDING[key] = (plant, holding_demand(plant, sc, eta=None if loop == "position" else start))
         while len(_HOLDING) > 64:
             _HOLDING.popitem(last=False)
-    return hd
+    return plant_hd[1]
 
 
 def _finite(obj):
@@ -196,9 +224,14 @@ def _case_run(spec: SweepSpec, case: Case):
     the simulation on the vehicle with the tether fit (scenario ``tether`` with the fit) and the
     case's added-mass and damping factors."""
     ctrl_params, sc, factors = case_inputs(spec, case.params)
-    plant = _tethered_vehicle(spec) if sc.tether and sc.tether_model == "fit" else _nominal_vehicle(spec)
+    fields = {k: v for k, v in factors.items() if k not in VEHICLE_FACTORS}
+    fit = sc.tether and sc.tether_model == "fit"
+    if fields:
+        plant = _field_vehicle(spec, fields, fit)
+    else:
+        plant = _tethered_vehicle(spec) if fit else _nominal_vehicle(spec)
     if factors["added_mass"] != 1.0 or factors["damping"] != 1.0:
-        plant = plant.perturbed(**factors)
+        plant = plant.perturbed(added_mass=factors["added_mass"], damping=factors["damping"])
     ctrl = _controller(spec, sc.controller_dt, ctrl_params)
     # checked with the spec (`check_cases`): a whole multiple of the case's step
     return plant, ctrl, sc, spec.case_record_steps(case.params, sc)
@@ -556,13 +589,11 @@ def _run_on_cluster(client, spec: SweepSpec, pending: list[Case], write: Callabl
     batched = _batchable(spec, pending)
 
     def batch_size() -> int:
+        tail = math.ceil(len(queue) / (BATCHES_PER_WORKER * slots))
         if batched:
             # the cases of a task run as one batch of the closed loop (`run_cases`), whose cost per
-            # case falls with the batch (the numpy-batched MPC's above all: its cost is numpy's
-            # per-call overhead, shared by the batch): one task per worker while the queue is
-            # short, none larger than keeps every worker busy to the end
-            return max(1, min(math.ceil(len(queue) / slots), MAX_BATCH))
-        tail = math.ceil(len(queue) / (BATCHES_PER_WORKER * slots))
+            # case falls with the batch: as large as keeps every worker busy to the end
+            return max(1, min(tail, MAX_BATCH))
         if not warm_times:
             return 1
         t_case = statistics.median(warm_times[-200:])

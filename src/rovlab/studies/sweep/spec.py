@@ -421,7 +421,8 @@ def _check_parameter_name(name: str, controller: str, section: str, r: _Reader) 
     ns, _, pname = name.partition(".")
     if ns not in NAMESPACES or not pname:
         raise r.error(key, f"unknown parameter namespace {ns!r}; a parameter is controller.<name>, "
-                           f"scenario.<field> or vehicle.{{{', '.join(VEHICLE_FACTORS)}}}")
+                           f"scenario.<field>, vehicle.{{{', '.join(VEHICLE_FACTORS)}}} or "
+                           "vehicle.<vehicle-file field>")
     if ns == "controller":
         known = parameter_names(controller)
         if pname not in known:
@@ -444,15 +445,55 @@ def _check_parameter_name(name: str, controller: str, section: str, r: _Reader) 
             raise r.error(key, f"unknown scenario field {pname!r}; Scenario fields are "
                                f"{', '.join(sorted(fields))}, and {' and '.join(_EXTRA_SCENARIO)}")
     elif pname not in VEHICLE_FACTORS:
-        raise r.error(key, f"unknown vehicle parameter {pname!r}; a sweep varies vehicle."
-                           f"{' or vehicle.'.join(VEHICLE_FACTORS)} (factors of Vehicle.perturbed)")
+        try:
+            vehicle_field(r.vehicle, pname)
+        except ValueError as exc:
+            raise r.error(key, f"{exc}; a sweep varies vehicle.{' or vehicle.'.join(VEHICLE_FACTORS)} (factors of "
+                               "Vehicle.perturbed) or a number of the vehicle file by its dotted path "
+                               "(vehicle.rigid_body.mass, vehicle.thrusters.0.max_thrust, "
+                               "vehicle.damping.linear.1)") from None
 
 
-def _is_integer_parameter(name: str, controller: str) -> bool:
-    """Whether a parameter only takes whole numbers (MPC horizon N, H-infinity order, seed)."""
+def vehicle_field(vehicle, path: str):
+    """The value of the vehicle file's field at the dotted ``path`` (the spelling of
+    `rovlab.vehicles.spec.with_fields`: a key per table, an index or a thruster's name per list
+    entry).  A sweep draws numbers: ``ValueError`` says why ``path`` names none."""
+    cur = vehicle.spec.model_dump(mode="python")
+    parts = path.split(".")
+    for k, part in enumerate(parts):
+        here = ".".join(parts[:k + 1])
+        if isinstance(cur, list):
+            if part.isdigit():
+                if int(part) >= len(cur):
+                    raise ValueError(f"{here}: index {part} beyond the {len(cur)} entries")
+                cur = cur[int(part)]
+            else:
+                named = [e for e in cur if isinstance(e, dict) and e.get("name") == part]
+                if not named:
+                    raise ValueError(f"{here}: '{part}' is neither an index nor an entry's name")
+                cur = named[0]
+        elif isinstance(cur, dict):
+            if part not in cur:
+                raise ValueError(f"{here!r} names no field of the vehicle file"
+                                 + (f" ({'.'.join(parts[:k]) or 'its top level'} has "
+                                    f"{', '.join(sorted(cur))})" if cur else ""))
+            cur = cur[part]
+        else:
+            raise ValueError(f"'{'.'.join(parts[:k])}' is a value, not a table")
+    if isinstance(cur, bool) or not isinstance(cur, (int, float)):
+        raise ValueError(f"vehicle-file field {path!r} holds {type(cur).__name__} {cur!r}, not a number"
+                         + (" (give one entry: .0, .1, ...)" if isinstance(cur, list) else ""))
+    return cur
+
+
+def _is_integer_parameter(name: str, controller: str, vehicle=None) -> bool:
+    """Whether a parameter only takes whole numbers (MPC horizon N, H-infinity order, seed, a
+    whole-number field of the vehicle file)."""
     from rovlab.presets import PRESETS
 
     ns, _, pname = name.partition(".")
+    if ns == "vehicle" and pname not in VEHICLE_FACTORS and vehicle is not None:
+        return isinstance(vehicle_field(vehicle, pname), int)
     if ns == "controller":
         return PRESETS[controller].param(pname).kind in ("int", "order")
     if ns == "scenario" and pname in _scenario_fields():
@@ -480,6 +521,14 @@ def _check_value(name: str, value, controller: str, key: str, r: _Reader, case: 
             raise r.error(key, f"{at}value {value!r}: {exc}") from None
         except (TypeError, ValueError):
             raise r.error(key, f"{at}value {value!r} is not a number or a list of numbers") from None
+    elif ns == "vehicle" and pname not in VEHICLE_FACTORS:
+        # a vehicle-file field: the value as the file would hold it (its rules: mass > 0, ...)
+        if not _is_real(value) or not math.isfinite(value):
+            raise r.error(key, f"{at}value {value!r} is not a finite number (vehicle-file field {pname})")
+        try:
+            r.vehicle.with_fields({pname: value})
+        except RovlabError as exc:
+            raise r.error(key, f"{at}value {value!r}: {exc}") from None
     elif ns == "vehicle":
         if not _is_real(value) or not math.isfinite(value) or not value > 0:
             raise r.error(key, f"{at}value {value!r} is not a finite number > 0: vehicle.{pname} is a factor on "
@@ -594,7 +643,7 @@ def _read_distribution(name: str, d, controller: str, r: _Reader) -> Distributio
         raise r.error(key, f"normal = {args!r}: the standard deviation must be >= 0")
     if kind == "integers" and not all(isinstance(x, int) for x in args):
         raise r.error(key, f"integers = {args!r}: the bounds must be whole numbers")
-    if kind != "integers" and _is_integer_parameter(name, controller):
+    if kind != "integers" and _is_integer_parameter(name, controller, r.vehicle):
         raise r.error(key, f"{name} takes whole numbers; use integers = [low, high] or choice = [...]")
     if bounds is not None and kind in ("uniform", "loguniform", "integers") and (bounds[1] < a or bounds[0] > b):
         raise r.error(key, f"bounds = {list(bounds)} exclude all of {kind} = {args!r}")
