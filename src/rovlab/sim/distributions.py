@@ -55,8 +55,8 @@ import numpy as np
 
 from rovlab.errors import InputError, VehicleFileError
 
-__all__ = ["KINDS", "SCENARIO_FIELDS", "Distribution", "Randomization", "distribution", "parse_randomization",
-           "scenario_fields"]
+__all__ = ["KINDS", "SCENARIO_FIELDS", "Distribution", "Randomization", "distribution", "field_value",
+           "follow_mass", "parse_randomization", "scenario_fields"]
 
 #: distribution kinds (``"loguniform"`` is accepted for ``"log-uniform"``)
 KINDS = ("uniform", "normal", "log-uniform")
@@ -235,10 +235,12 @@ def distribution(spec, *, name: str = "distribution", scale: str = "value") -> D
     return Distribution(kind, a, b, sc, bounds, bool(per_entry))
 
 
-def _get(data, dotted: str, source: str):
-    """The value at a dotted vehicle-file path of ``data`` (a spec's model_dump)."""
+def field_value(data, dotted: str, source: str):
+    """The value at a dotted vehicle-file path of ``data`` (a spec's model_dump); a path naming
+    no field raises `VehicleFileError` (with the fields of the table it stopped in)."""
     cur = data
-    for part in dotted.split("."):
+    parts = dotted.split(".")
+    for k, part in enumerate(parts):
         if isinstance(cur, list):
             if part.isdigit():
                 i = int(part)
@@ -252,11 +254,25 @@ def _get(data, dotted: str, source: str):
             cur = cur[i]
         elif isinstance(cur, dict):
             if part not in cur:
-                raise VehicleFileError(source, [(dotted, "names no field of the vehicle file")])
+                table = ".".join(parts[:k]) or "its top level"
+                raise VehicleFileError(source, [(dotted, f"names no field of the vehicle file ({table} has "
+                                                         f"{', '.join(sorted(cur))})")])
             cur = cur[part]
         else:
             raise VehicleFileError(source, [(dotted, "goes below a value")])
     return cur
+
+
+def follow_mass(changes: dict, data) -> dict:
+    """``changes`` with the mass rule of the module docstring: a drawn ``rigid_body.mass`` moves
+    the weight and the buoyancy by its factor unless they are drawn themselves."""
+    if "rigid_body.mass" in changes:
+        k = changes["rigid_body.mass"] / float(data["rigid_body"]["mass"])
+        for f in ("weight", "buoyancy"):
+            nominal = data["rigid_body"].get(f)
+            if f"rigid_body.{f}" not in changes and nominal is not None:
+                changes[f"rigid_body.{f}"] = k * float(nominal)
+    return changes
 
 
 @dataclass(frozen=True)
@@ -285,7 +301,7 @@ class Randomization:
         data = vehicle.spec.model_dump(mode="python")
         for key, d in self.vehicle.items():
             try:
-                val = _get(data, key, vehicle.source)
+                val = field_value(data, key, vehicle.source)
             except VehicleFileError as exc:
                 raise InputError(f"{self.where}[{key!r}]: {exc.problems[0][1]} of {vehicle.source}") from None
             ok = _is_number(val) or (isinstance(val, list) and val and all(_is_number(x) for x in val))
@@ -302,14 +318,8 @@ class Randomization:
         data = vehicle.spec.model_dump(mode="python")
         changes = {}
         for key in sorted(self.vehicle):
-            changes[key] = self.vehicle[key].value(_get(data, key, vehicle.source), rng)
-        if "rigid_body.mass" in changes:
-            k = changes["rigid_body.mass"] / float(data["rigid_body"]["mass"])
-            for f in ("weight", "buoyancy"):
-                nominal = data["rigid_body"].get(f)
-                if f"rigid_body.{f}" not in changes and nominal is not None:
-                    changes[f"rigid_body.{f}"] = k * float(nominal)
-        return changes
+            changes[key] = self.vehicle[key].value(field_value(data, key, vehicle.source), rng)
+        return follow_mass(changes, data)
 
     def draw_vehicle(self, vehicle, rng: np.random.Generator):
         """(vehicle with drawn fields, the changes); the vehicle itself when no field is drawn.

@@ -96,25 +96,35 @@ record_every = 0.5
 [monte_carlo]
 n = {n}
 seed = 7
-"vehicle.thrusters.0.max_thrust" = {{uniform = [60.0, 90.0]}}
-"vehicle.damping.linear.1" = {{loguniform = [500.0, 1500.0]}}
+"vehicle.thrusters.0.max_thrust" = {{uniform = [60.0, 90.0], scale = "value"}}
+"vehicle.damping.linear.1" = {{loguniform = [0.5, 1.5]}}
+"vehicle.rigid_body.mass" = {{normal = [1.0, 0.05], bounds = [0.9, 1.1]}}
 "vehicle.added_mass" = {{uniform = [0.8, 1.2]}}
 """
 
 
 def test_vehicle_file_fields_are_drawn_and_simulated(tmp_path):
-    """A draw over vehicle-file fields (by dotted path): each case simulates the vehicle file with
-    its drawn values (then the added-mass factor), the design stays nominal, and the batched
-    records equal the case-by-case ones."""
+    """A draw over vehicle-file fields (by dotted path, as `rovlab.sim.distributions` reads a
+    randomisation: a factor on the file's value unless scale = "value"; a drawn mass carries the
+    weight and buoyancy): each case simulates the vehicle file with its draws (then the
+    added-mass factor), the design stays nominal, and the batched records equal the
+    case-by-case ones."""
     from rovlab.studies.sweep.engine import _case_run, _nominal_vehicle
 
     spec = load_sweep_spec(_spec(tmp_path, n=6, text=FIELDS_SPEC))
     cases = spec.cases()
     nominal = _nominal_vehicle(spec)
+    rb0 = nominal.spec.rigid_body
     for c in cases:
         plant, ctrl, sc, _ = _case_run(spec, c)
         assert plant.spec.thrusters[0].max_thrust == c.params["vehicle.thrusters.0.max_thrust"]
-        assert plant.spec.damping.linear[1] == c.params["vehicle.damping.linear.1"]
+        assert plant.spec.damping.linear[1] == pytest.approx(nominal.spec.damping.linear[1]
+                                                             * c.params["vehicle.damping.linear.1"], rel=1e-12)
+        k = c.params["vehicle.rigid_body.mass"]
+        assert 0.9 <= k <= 1.1
+        rb = plant.spec.rigid_body
+        assert (rb.mass, rb.weight, rb.buoyancy) == pytest.approx((k * rb0.mass, k * rb0.weight, k * rb0.buoyancy),
+                                                                   rel=1e-12)
         assert plant.params.f_max[0] == pytest.approx(c.params["vehicle.thrusters.0.max_thrust"])
         # the added-mass factor on top of the drawn file
         np.testing.assert_allclose(plant.M_A, plant.with_fields({}).M_A * c.params["vehicle.added_mass"], rtol=1e-12)
@@ -131,6 +141,9 @@ def test_vehicle_file_fields_are_drawn_and_simulated(tmp_path):
     ('"vehicle.damping.linear" = {uniform = [1.0, 2.0]}', "holds list"),
     ('"vehicle.thrusters.9.max_thrust" = {uniform = [1.0, 2.0]}', "index 9 beyond the 4 entries"),
     ('"vehicle.name" = {uniform = [1.0, 2.0]}', "not a number"),
+    ('"vehicle.thrusters.0.max_thrust" = {uniform = [-1.0, 2.0]}', "makes -70.0"),
+    ('"vehicle.thrusters.0.max_thrust" = {uniform = [1.0, 2.0], scale = "values"}', "choose"),
+    ('"controller.Kp" = {uniform = [1.0, 2.0], scale = "value"}', "vehicle-file fields"),
 ])
 def test_a_vehicle_field_that_is_no_number_is_named(tmp_path, entry, says):
     p = tmp_path / "bad.toml"

@@ -224,7 +224,7 @@ def _case_run(spec: SweepSpec, case: Case):
     the simulation on the vehicle with the tether fit (scenario ``tether`` with the fit) and the
     case's added-mass and damping factors."""
     ctrl_params, sc, factors = case_inputs(spec, case.params)
-    fields = {k: v for k, v in factors.items() if k not in VEHICLE_FACTORS}
+    fields = spec.case_vehicle_changes(case.params, _nominal_vehicle(spec))
     fit = sc.tether and sc.tether_model == "fit"
     if fields:
         plant = _field_vehicle(spec, fields, fit)

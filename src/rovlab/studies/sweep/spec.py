@@ -158,11 +158,16 @@ class Distribution:
     bounds : tuple or None
         ``bounds = [low, high]`` beside the distribution: a draw outside is drawn again (the
         distribution truncated, not clipped, so no mass piles up at a bound).
+    scale : None, "factor" or "value"
+        For a vehicle-file field (``vehicle.<dotted path>``): whether a draw multiplies the file's
+        value (``"factor"``, the default, as `rovlab.sim.distributions` reads a randomisation
+        spec) or is the value (``scale = "value"``).  None for every other parameter.
     """
 
     kind: str
     args: tuple
     bounds: tuple | None = None
+    scale: str | None = None
 
     def _draw(self, rng: np.random.Generator):
         if self.kind == "uniform":
@@ -191,6 +196,8 @@ class Distribution:
         out = {self.kind: _plain(list(self.args))}
         if self.bounds is not None:
             out["bounds"] = list(self.bounds)
+        if self.scale is not None:
+            out["scale"] = self.scale
         return out
 
 
@@ -302,6 +309,29 @@ class SweepSpec:
         from rovlab.sim.scenario import Scenario
 
         return Scenario(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in self.scenario_fields.items()})
+
+    def field_scale(self, name: str) -> str:
+        """How a case's value of the vehicle-file field ``name`` (``vehicle.<path>``) applies:
+        ``"factor"`` (on the file's value; every grid value) or ``"value"``."""
+        d = self.distributions.get(name)
+        return (d.scale or "factor") if d is not None else "factor"
+
+    def case_vehicle_changes(self, params: dict, vehicle) -> dict:
+        """The vehicle-file changes of a case's ``vehicle.<path>`` parameters for
+        `Vehicle.with_fields` of ``vehicle`` (the nominal one): each value times the file's
+        value, or as it is (`field_scale`), and a drawn mass carrying the weight and buoyancy
+        with it (`rovlab.sim.distributions.follow_mass`)."""
+        from rovlab.sim.distributions import field_value, follow_mass
+
+        data = vehicle.spec.model_dump(mode="python")
+        changes = {}
+        for name, v in params.items():
+            ns, _, path = name.partition(".")
+            if ns != "vehicle" or path in VEHICLE_FACTORS:
+                continue
+            nominal = field_value(data, path, vehicle.source)
+            changes[path] = float(v) * float(nominal) if self.field_scale(name) == "factor" else v
+        return follow_mass(changes, data) if changes else changes
 
     def case_scenario(self, params: dict, base=None):
         """The `Scenario` of a case: the base scenario (or ``base``) with the case's
@@ -458,28 +488,13 @@ def vehicle_field(vehicle, path: str):
     """The value of the vehicle file's field at the dotted ``path`` (the spelling of
     `rovlab.vehicles.spec.with_fields`: a key per table, an index or a thruster's name per list
     entry).  A sweep draws numbers: ``ValueError`` says why ``path`` names none."""
-    cur = vehicle.spec.model_dump(mode="python")
-    parts = path.split(".")
-    for k, part in enumerate(parts):
-        here = ".".join(parts[:k + 1])
-        if isinstance(cur, list):
-            if part.isdigit():
-                if int(part) >= len(cur):
-                    raise ValueError(f"{here}: index {part} beyond the {len(cur)} entries")
-                cur = cur[int(part)]
-            else:
-                named = [e for e in cur if isinstance(e, dict) and e.get("name") == part]
-                if not named:
-                    raise ValueError(f"{here}: '{part}' is neither an index nor an entry's name")
-                cur = named[0]
-        elif isinstance(cur, dict):
-            if part not in cur:
-                raise ValueError(f"{here!r} names no field of the vehicle file"
-                                 + (f" ({'.'.join(parts[:k]) or 'its top level'} has "
-                                    f"{', '.join(sorted(cur))})" if cur else ""))
-            cur = cur[part]
-        else:
-            raise ValueError(f"'{'.'.join(parts[:k])}' is a value, not a table")
+    from rovlab.errors import VehicleFileError
+    from rovlab.sim.distributions import field_value
+
+    try:
+        cur = field_value(vehicle.spec.model_dump(mode="python"), path, vehicle.source)
+    except VehicleFileError as exc:
+        raise ValueError(f"{path!r}: {exc.problems[0][1]}") from None
     if isinstance(cur, bool) or not isinstance(cur, (int, float)):
         raise ValueError(f"vehicle-file field {path!r} holds {type(cur).__name__} {cur!r}, not a number"
                          + (" (give one entry: .0, .1, ...)" if isinstance(cur, list) else ""))
@@ -502,12 +517,14 @@ def _is_integer_parameter(name: str, controller: str, vehicle=None) -> bool:
     return False
 
 
-def _check_value(name: str, value, controller: str, key: str, r: _Reader, case: str = "") -> None:
+def _check_value(name: str, value, controller: str, key: str, r: _Reader, case: str = "",
+                 scale: str = "factor") -> None:
     """Refuse a value its parameter cannot take: a design parameter outside its kind or range
     (`rovlab.presets.check_parameters`, the range each family's design checks), a scenario
     value the `Scenario` refuses (built from the spec's base scenario with the value set), a
-    perturbation factor that is not a finite number > 0 (`Vehicle.perturbed`).  ``case`` names
-    the case of a drawn value."""
+    perturbation factor that is not a finite number > 0 (`Vehicle.perturbed`), a vehicle-file
+    field's value (``scale``: the value is a factor on the file's, or the value) the file's rules
+    refuse.  ``case`` names the case of a drawn value."""
     from rovlab.presets import check_parameters
 
     ns, _, pname = name.partition(".")
@@ -522,13 +539,19 @@ def _check_value(name: str, value, controller: str, key: str, r: _Reader, case: 
         except (TypeError, ValueError):
             raise r.error(key, f"{at}value {value!r} is not a number or a list of numbers") from None
     elif ns == "vehicle" and pname not in VEHICLE_FACTORS:
-        # a vehicle-file field: the value as the file would hold it (its rules: mass > 0, ...)
+        # a vehicle-file field: a factor on the file's value (a grid's values; a [monte_carlo]
+        # choice by its scale), checked as the file would be with the value it makes
         if not _is_real(value) or not math.isfinite(value):
             raise r.error(key, f"{at}value {value!r} is not a finite number (vehicle-file field {pname})")
+        from rovlab.sim.distributions import field_value, follow_mass
+
+        data = r.vehicle.spec.model_dump(mode="python")
+        made = value * field_value(data, pname, r.vehicle.source) if scale == "factor" else value
         try:
-            r.vehicle.with_fields({pname: value})
+            r.vehicle.with_fields(follow_mass({pname: made}, data))
         except RovlabError as exc:
-            raise r.error(key, f"{at}value {value!r}: {exc}") from None
+            how = f"a factor on the file's {pname} makes {made!r}" if scale == "factor" else "the value"
+            raise r.error(key, f"{at}value {value!r} ({how}): {exc}") from None
     elif ns == "vehicle":
         if not _is_real(value) or not math.isfinite(value) or not value > 0:
             raise r.error(key, f"{at}value {value!r} is not a finite number > 0: vehicle.{pname} is a factor on "
@@ -599,6 +622,27 @@ def _read_grid(data, controller: str, r: _Reader) -> dict:
 
 def _read_distribution(name: str, d, controller: str, r: _Reader) -> Distribution:
     key = _key("monte_carlo", name)
+    field = name.startswith("vehicle.") and name.partition(".")[2] not in VEHICLE_FACTORS
+    scale = None
+    if isinstance(d, dict) and "scale" in d:
+        d = dict(d)
+        scale = d.pop("scale")
+        if not field:
+            raise r.error(key, "scale applies to vehicle-file fields (vehicle.<dotted path>) only")
+        if scale not in ("factor", "value"):
+            raise r.error(key, f"scale = {scale!r}; choose \"factor\" (a factor on the file's value, the "
+                               "default) or \"value\"")
+    dist = _read_distribution_kind(name, d, controller, r, key, scale or "factor")
+    if field:
+        dist = dataclasses.replace(dist, scale=scale or "factor")
+        # the distribution's ends (or bounds) as the vehicle file would take them
+        ends = dist.bounds or (dist.args if dist.kind in ("uniform", "loguniform", "integers") else ())
+        for v in ends:
+            _check_value(name, v, controller, key, r, scale=dist.scale)
+    return dist
+
+
+def _read_distribution_kind(name: str, d, controller: str, r: _Reader, key: str, scale: str) -> Distribution:
     kinds = ", ".join(f"{k} = [...]" for k in DISTRIBUTIONS)
     if isinstance(d, dict) and "bounds" in d:
         d = dict(d)
@@ -620,7 +664,7 @@ def _read_distribution(name: str, d, controller: str, r: _Reader) -> Distributio
         if bounds is not None:
             raise r.error(key, "bounds apply to uniform, normal, loguniform and integers, not to choice")
         for v in args:
-            _check_value(name, v, controller, key, r)
+            _check_value(name, v, controller, key, r, scale=scale)
         return Distribution(kind, tuple(args))
     named = [a for a in args if isinstance(a, str)]
     if named:
@@ -974,7 +1018,11 @@ def _check_cases(spec: SweepSpec, r: _Reader, *, available: int | None = None) -
                 continue
             seen_values[name].add(tag)
             # scenario values are checked with the case's whole scenario, below
-            if spec.mode == "monte_carlo" and not name.startswith("scenario."):
+            # (a drawn vehicle-file field, not: a vehicle per draw would cost seconds on a large
+            # campaign; its distribution's ends were checked when read, and a draw the file's
+            # rules refuse fails its own case with the field named)
+            field = name.startswith("vehicle.") and name.partition(".")[2] not in VEHICLE_FACTORS
+            if spec.mode == "monte_carlo" and not name.startswith("scenario.") and not field:
                 _check_value(name, v, spec.controller, _key(section, name), r, case.case_id)
         ctrl = {**fixed, **{k.partition(".")[2]: v for k, v in params.items() if k.startswith("controller.")}}
         if "umin" in ctrl and "umax" in ctrl:
