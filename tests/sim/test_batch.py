@@ -181,6 +181,53 @@ def test_constrained_mpc_batched_on_other_vehicles(name):
         _assert_same(simulate(vs[k], cs[k], scs[k]), br.result(k), 1e-12)
 
 
+def test_one_mpc_object_for_every_lane_and_a_failing_lane(monkeypatch):
+    """One MPC object given for all lanes runs as its own copy per lane (a QP warm start is not
+    shared: each record equals `simulate` exactly); a lane whose law returns NaN at the first
+    sample is marked diverged ("controller output") and keeps its start, the others run on."""
+    import copy
+
+    from rovlab.control.batched import GroupedLaw
+
+    v = Vehicle.from_file()
+    c = design_controller(v, "mpc-velocity", dt=0.01).controller
+    sc = Scenario(duration=3.0, nu_ref=(0.1, 0.1, 0.05, 0.0, 0.0, 0.0), current=(0.1, 0.5, 0.5))
+    br = simulate_batch([v] * 3, c, sc)
+    single = simulate(v, copy.deepcopy(c), sc)
+    for b in range(3):
+        _assert_same(single, br.result(b), 0.0)
+    real = GroupedLaw.step
+
+    def failing(self, t, Y, R):
+        U = real(self, t, Y, R)
+        U[1] = np.nan
+        return U
+
+    monkeypatch.setattr(GroupedLaw, "step", failing)
+    br = simulate_batch([v] * 3, c, sc)
+    assert list(br.diverged) == [False, True, False]
+    assert br.dataset["diverged_signal"].values[1] == "controller output"
+    assert br.result(1).time.size == 1 and "diverged at t = 0 s" in br.result(1).events[-1]
+    _assert_same(single, br.result(2), 0.0)
+
+
+def test_an_mpc_run_at_another_sample_time_is_refused():
+    v = Vehicle.from_file()
+    c = design_controller(v, "mpc-velocity", dt=0.02).controller
+    sc = Scenario(duration=1.0, nu_ref=(0.1, 0, 0, 0, 0, 0))
+    with pytest.raises(InputError, match="sample time of 0.02 s.*every 0.01 s"):
+        simulate(v, c, sc)
+    with pytest.raises(InputError, match="vehicle 0.*sample time"):
+        simulate_batch([v], [c], sc)
+
+
+def test_lanes_wider_than_the_batch_are_not_allocated():
+    v = Vehicle.from_file()
+    c = design_controller(v, "pd").controller
+    br = simulate_batch([v] * 3, [c] * 3, Scenario(duration=0.5), lanes=10**6)
+    assert br.dataset.attrs["lanes"] == 8
+
+
 def test_refuses_what_it_cannot_batch():
     v = Vehicle.from_file()
     sc = Scenario(duration=1.0)

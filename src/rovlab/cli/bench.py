@@ -50,7 +50,8 @@ def bench_batch(
 
     _whole(vehicles, "--vehicles", 1, 1_000_000)
     _whole(repeat, "--repeat", 1, 1000)
-    if not (0.01 <= seconds <= 3600) or round(seconds * 100) != seconds * 100:
+    # a whole number of steps up to rounding (0.07 * 100 is 7.000000000000001)
+    if not (0.01 <= seconds <= 3600) or abs(round(seconds * 100) - seconds * 100) > 1e-6:
         raise InputError(f"--seconds: {seconds:g}; must be a whole number of 10 ms steps from 0.01 to 3600 s")
     from rovlab.sim.batch import batch_size
     from rovlab._validate import check_memory

@@ -30,6 +30,7 @@ the batch: its ``status`` names the time and the signal, and its record is NaN f
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 from dataclasses import dataclass
@@ -220,7 +221,9 @@ def _lanes_for(B: int, lanes: int | None) -> int:
     if lanes is not None:
         if isinstance(lanes, bool) or not isinstance(lanes, (int, np.integer)) or lanes < 1:
             raise InputError(f"simulate_batch: lanes = {lanes!r}: needs a whole number >= 1")
-        return int(lanes)
+        # no wider than the batch (rounded up to a SIMD register): a chunk of 10^6 lanes for three
+        # vehicles would allocate 12 GiB of padding
+        return int(min(lanes, max(8, -(-B // 8) * 8)))
     # chunks of at most LANES lanes, as many as a multiple of the threads (192 vehicles on 2
     # threads: 4 chunks of 48, not 3 of 64 of which one thread would run two: measured 3.1 s
     # against 4.4 s), lanes a multiple of 8 (one AVX-512 register of float64)
@@ -248,7 +251,14 @@ def _check_batch(vehicles, controllers, scenarios):
 
     missing = [k for k, c in enumerate(controllers) if kernel_of(c) is None]
     if not missing:
-        return None
+        return None, controllers
+    # one controller object given for several lanes: each lane its own copy (the compiled laws
+    # copy their memory per lane; an MPC's QP workspace keeps a warm start, which lanes must not share)
+    seen, own = set(), []
+    for c in controllers:
+        own.append(copy.deepcopy(c) if id(c) in seen else c)
+        seen.add(id(c))
+    controllers = own
     law = batched(controllers)
     if law is None or len(missing) < len(controllers):
         k = missing[0]
@@ -260,10 +270,14 @@ def _check_batch(vehicles, controllers, scenarios):
             "with or without their reference model, and open-loop thrust) or, all of its vehicles alike, the "
             "numpy-batched MPC of rovlab.control.batched (the mpc-velocity preset): run this one with "
             "rovlab.sim.simulate")
+    from rovlab.sim.simulate import check_sample_time
+
+    for k, (c, sc) in enumerate(zip(controllers, scenarios)):
+        check_sample_time(c, sc.controller_dt, f"simulate_batch: vehicle {k}")
     if len({c.output_kind for c in controllers}) > 1:
         raise InputError("simulate_batch: the MPCs of a batch command one kind of signal (all thrust or all "
                          "generalised forces)")
-    return law
+    return law, controllers
 
 
 def clip_allocator(vehicle):
@@ -332,7 +346,7 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
     if allocation not in (None, "clip"):
         raise InputError(f"simulate_batch: allocation = {allocation!r}; give None (each vehicle's own) or 'clip'")
     # None: every controller is compiled; else the numpy-batched law of them all
-    law = _check_batch(vehicles, controllers, scenarios)
+    law, controllers = _check_batch(vehicles, controllers, scenarios)
     sc0 = scenarios[0]
     v0 = vehicles[0]
     nx, n = v0.n_states, v0.n_thrusters
@@ -509,7 +523,9 @@ def _assemble(vehicles, controllers, scenarios, rec, rec_samples, X, CMDs, UCs, 
         if status[b]:
             step, sig = divmod(int(status[b]), 1000)
             diverged_t[b] = step * sc0.dt
-            bad = rec >= step
+            # a state out of bounds at a step is not kept; a controller that failed at a step
+            # leaves the state there (its last sample: the record keeps at least the start)
+            bad = rec > step if sig == CONTROLLER_OUTPUT else rec >= step
             X[b, bad] = np.nan
         CMD[b] = np.clip(CMD[b], v.allocation.f_min, v.allocation.f_max)
         p = v.params if sc.tether else v.params._replace(tether_on=0)

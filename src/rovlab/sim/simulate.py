@@ -164,6 +164,31 @@ _KERNEL_PARAMS = {0: lambda v, p: v.n_thrusters, 1: lambda v, p: 32,
 _KERNEL_MEMORY = {0: lambda p: 1, 1: lambda p: 6, 2: lambda p: int(p[11]) if p.size >= 12 else 0}
 
 
+def check_sample_time(controller, controller_dt: float, where: str = "simulate") -> None:
+    """Refuse an MPC designed for another sample time than the scenario's ``controller_dt``:
+    its prediction and observer are discretised at its ``dt`` (Wang 2009 ch. 6), so run at
+    another rate it is another, mistuned controller (measured: 0.26 m/s off a 0.3 m/s step)."""
+    from rovlab.control.mpc.laguerre_mpc import LaguerreMPC
+
+    todo, seen = [controller], set()
+    while todo:
+        c = todo.pop()
+        if id(c) in seen:
+            continue
+        seen.add(id(c))
+        if isinstance(c, LaguerreMPC):
+            if abs(c.dt - controller_dt) > 1e-9 * max(c.dt, controller_dt):
+                raise InputError(f"{where}: controller {getattr(controller, 'name', type(controller).__name__)!r} "
+                                 f"is an MPC designed for a sample time of {c.dt:g} s, but the scenario samples "
+                                 f"the controller every {controller_dt:g} s; design it with dt = {controller_dt:g} "
+                                 "(design_controller(..., dt=)) or set the scenario's controller_dt")
+            continue
+        for name in ("inner", "outer"):
+            if hasattr(c, name):
+                todo.append(getattr(c, name))
+        todo += list(getattr(c, "mpcs", ()))
+
+
 def _check_kernel(controller, code, mem, cpar, vehicle, nuc) -> None:
     from rovlab.control.kernels import KERNEL_CODES, REF_MEMORY, REF_PARAMS, REFERENCE
 
@@ -464,6 +489,7 @@ def simulate(vehicle: Vehicle, controller, scenario: Scenario, *,
                          "Python); use an allocator with method='clip'")
     from rovlab.control.kernels import kernel_of
 
+    check_sample_time(controller, scenario.controller_dt)
     kern = kernel_of(controller)
     if compiled and kern is None:
         raise InputError(f"simulate: compiled=True but controller {getattr(controller, 'name', '?')!r} has no "

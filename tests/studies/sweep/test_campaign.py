@@ -153,6 +153,37 @@ def test_a_vehicle_field_that_is_no_number_is_named(tmp_path, entry, says):
     assert says in str(err.value) and str(p) in str(err.value)
 
 
+@pytest.mark.parametrize("entry, says", [
+    ('{uniform = ["station_keeping_limit"]}', 'give [low, "station_keeping_limit"]'),
+    ('{uniform = [0.0, "station_keeping_limit", 3]}', 'give [low, "station_keeping_limit"]'),
+    ('{loguniform = [0.0, "station_keeping_limit"]}', "> 0"),
+    ('{uniform = [[0.1], "station_keeping_limit"]}', "finite speed"),
+    ('{uniform = ["a", 1.1]}', "two finite numbers"),
+])
+def test_a_malformed_named_bound_is_named(tmp_path, entry, says):
+    p = tmp_path / "bad.toml"
+    p.write_text(f'controller = "pd"\nscenario = "current"\n[monte_carlo]\nn = 2\n"scenario.current_speed" = {entry}\n')
+    with pytest.raises(InputError, match='monte_carlo."scenario.current_speed"') as err:
+        load_sweep_spec(p)
+    assert says in str(err.value)
+
+
+def test_the_named_limit_of_a_velocity_loop_is_where_it_holds(tmp_path):
+    """A velocity loop holds nu = 0 where it starts: the named limit is the station-keeping limit
+    at its start pose (where its cases' holding verdicts are judged), not at the set point."""
+    from rovlab.model.vehicle import Vehicle
+    from rovlab.sim.holding import station_keeping_limit
+    from rovlab.sim.scenario import PRESETS
+
+    p = tmp_path / "v.toml"
+    p.write_text('controller = "mpc-velocity"\nscenario = "current"\n[monte_carlo]\nn = 2\n'
+                 '"scenario.current_speed" = {uniform = [0.0, "station_keeping_limit"]}\n')
+    spec = load_sweep_spec(p)
+    _, attack, sideslip = PRESETS["current"]["current"]
+    want = station_keeping_limit(Vehicle.from_file(), attack, sideslip, heading=0.0, depth=0.0).speed
+    assert spec.distributions["scenario.current_speed"].args[1] == pytest.approx(want, rel=1e-12)
+
+
 def test_a_grid_value_the_vehicle_file_refuses_is_named(tmp_path):
     p = tmp_path / "bad.toml"
     p.write_text('controller = "pd"\n[grid]\n"vehicle.thrusters.0.max_thrust" = [50.0, -3.0]\n')

@@ -168,6 +168,13 @@ class DaqpWorkspace:
         self.model = None
         self.reset()
 
+    def __reduce__(self):
+        # the DAQP model holds C memory that can be neither copied nor pickled: a copy (deepcopy
+        # of a controller, one per lane of a batch or a gym baseline policy) is built again from
+        # the problem's definition, its warm start afresh (as after `reset`)
+        return (_rebuild_workspace, (self._H, self._A, self._bu0, self._bl0, bool(self._sense.any()),
+                                     dict(self._settings)))
+
     def reset(self) -> None:
         """Set the problem up afresh (forgets the warm-start active set)."""
         self.model = self._daqp.Model()
@@ -187,6 +194,11 @@ class DaqpWorkspace:
         m.update(f=f, bupper=bupper, blower=blower)
         x, _, flag, _ = m.solve()
         return x, flag
+
+
+def _rebuild_workspace(H, A, bupper, blower, soft, settings) -> "DaqpWorkspace":
+    """`DaqpWorkspace` from its definition (`DaqpWorkspace.__reduce__`)."""
+    return DaqpWorkspace(H, A, bupper, blower, soft=soft, **settings)
 
 
 @njit(cache=True)

@@ -310,6 +310,12 @@ class SweepSpec:
 
         return Scenario(**{k: (tuple(v) if isinstance(v, list) else v) for k, v in self.scenario_fields.items()})
 
+    def _draw(self, name: str, d: Distribution, rng):
+        try:
+            return d.sample(rng)
+        except InputError as exc:
+            raise InputError(f"{self.source}: {_key('monte_carlo', name)}: {exc}") from None
+
     def field_scale(self, name: str) -> str:
         """How a case's value of the vehicle-file field ``name`` (``vehicle.<path>``) applies:
         ``"factor"`` (on the file's value; every grid value) or ``"value"``."""
@@ -358,7 +364,7 @@ class SweepSpec:
         """
         if self.mode == "monte_carlo":
             rng = np.random.default_rng(self.seed)
-            rows = [{k: d.sample(rng) for k, d in self.distributions.items()} for _ in range(self.n)]
+            rows = [{k: self._draw(k, d, rng) for k, d in self.distributions.items()} for _ in range(self.n)]
             varied = [None] * len(rows)
         elif self.mode == "one_at_a_time":
             rows, varied = [], []
@@ -667,12 +673,16 @@ def _read_distribution_kind(name: str, d, controller: str, r: _Reader, key: str,
             _check_value(name, v, controller, key, r, scale=scale)
         return Distribution(kind, tuple(args))
     named = [a for a in args if isinstance(a, str)]
-    if named:
-        if named != [STATION_KEEPING_LIMIT] or name != f"scenario.{CURRENT_SPEED}" or kind not in ("uniform", "loguniform"):
+    if named and named == [STATION_KEEPING_LIMIT]:
+        if name != f"scenario.{CURRENT_SPEED}" or kind not in ("uniform", "loguniform"):
             raise r.error(key, f"{kind} = {args!r}: the only named bound is \"{STATION_KEEPING_LIMIT}\", as the high "
                                f"end of a uniform or loguniform scenario.{CURRENT_SPEED}")
-        if not isinstance(args[1], str):
-            raise r.error(key, f"{kind} = {args!r}: \"{STATION_KEEPING_LIMIT}\" is the high end")
+        if len(args) != 2 or not isinstance(args[1], str):
+            raise r.error(key, f"{kind} = {args!r}: give [low, \"{STATION_KEEPING_LIMIT}\"], the limit as the high end")
+        low = args[0]
+        if not _is_real(low) or not math.isfinite(low) or low < 0 or (kind == "loguniform" and low <= 0):
+            raise r.error(key, f"{kind} = {args!r}: the low end must be a finite speed "
+                               + ("> 0 (uniform in the logarithm)" if kind == "loguniform" else ">= 0"))
         return Distribution(kind, tuple(args), bounds)
     if len(args) != 2 or not all(_is_real(a) and math.isfinite(a) for a in args):
         what = {"uniform": "[low, high]", "normal": "[mean, std]", "loguniform": "[low, high]",
@@ -697,10 +707,11 @@ def _read_distribution_kind(name: str, d, controller: str, r: _Reader, key: str,
     return Distribution(kind, (a, b), None if bounds is None else tuple(float(x) for x in bounds))
 
 
-def _resolve_named_bounds(dists: dict, v, scenario_fields: dict, r) -> dict:
+def _resolve_named_bounds(dists: dict, v, scenario_fields: dict, r, controller: str = "") -> dict:
     """Replace `STATION_KEEPING_LIMIT` by the nominal vehicle's station-keeping limit (m/s) in
-    the base scenario's current direction, at its set point's heading and depth (with the
-    tether's static pull when the scenario has the tether)."""
+    the base scenario's current direction, at the pose its loop holds (with the tether's static
+    pull when the scenario has the tether): a position loop's set point, a velocity loop's start
+    (it holds nu = 0 where it starts: the pose the cases' holding verdicts use too)."""
     key = f"scenario.{CURRENT_SPEED}"
     d = dists.get(key)
     if d is None or not any(isinstance(a, str) for a in d.args):
@@ -714,8 +725,12 @@ def _resolve_named_bounds(dists: dict, v, scenario_fields: dict, r) -> dict:
         from rovlab.sim.tether import with_tether
 
         v = with_tether(v)  # the tether's static pull (boat overhead) is part of what is held
-    lim = station_keeping_limit(v, sc.current[1], sc.current[2], heading=float(sc.eta_ref[5]),
-                                depth=float(sc.eta_ref[2])).speed
+    from rovlab.presets import PRESETS
+
+    pose = np.asarray(sc.eta_ref, float)
+    if controller in PRESETS and PRESETS[controller].loop != "position":
+        pose = np.zeros(6) if sc.x0 is None else np.asarray(sc.x0, float)[6:12]
+    lim = station_keeping_limit(v, sc.current[1], sc.current[2], heading=float(pose[5]), depth=float(pose[2])).speed
     if not lim > d.args[0]:
         raise r.error(_key("monte_carlo", key), f"the station-keeping limit of {v.name} in this current's direction "
                                                 f"is {lim:.3g} m/s, not above the low end {d.args[0]!r}")
@@ -914,7 +929,7 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         if oat:
             raise r.error("sweep.one_at_a_time", "applies to [grid] only, not to [monte_carlo]")
         dists, n, seed = _read_monte_carlo(raw["monte_carlo"], controller, r)
-        dists = _resolve_named_bounds(dists, r.vehicle, scenario_fields, r)
+        dists = _resolve_named_bounds(dists, r.vehicle, scenario_fields, r, controller)
         mode = "monte_carlo"
 
     names = list(grid or dists)
