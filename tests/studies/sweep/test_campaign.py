@@ -136,7 +136,11 @@ def test_vehicle_file_fields_are_drawn_and_simulated(tmp_path):
         assert a == b, c.case_id
 
 
+_SPEED = '"scenario.current_speed" = '
+
+
 @pytest.mark.parametrize("entry, says", [
+    # vehicle-file fields
     ('"vehicle.rigid_body.mas" = {uniform = [1.0, 2.0]}', "names no field of the vehicle file (rigid_body has"),
     ('"vehicle.damping.linear" = {uniform = [1.0, 2.0]}', "holds list"),
     ('"vehicle.thrusters.9.max_thrust" = {uniform = [1.0, 2.0]}', "index 9 beyond the 4 entries"),
@@ -144,28 +148,20 @@ def test_vehicle_file_fields_are_drawn_and_simulated(tmp_path):
     ('"vehicle.thrusters.0.max_thrust" = {uniform = [-1.0, 2.0]}', "makes -70.0"),
     ('"vehicle.thrusters.0.max_thrust" = {uniform = [1.0, 2.0], scale = "values"}', "choose"),
     ('"controller.Kp" = {uniform = [1.0, 2.0], scale = "value"}', "vehicle-file fields"),
+    # the named bound
+    (_SPEED + '{uniform = ["station_keeping_limit"]}', 'give [low, "station_keeping_limit"]'),
+    (_SPEED + '{uniform = [0.0, "station_keeping_limit", 3]}', 'give [low, "station_keeping_limit"]'),
+    (_SPEED + '{loguniform = [0.0, "station_keeping_limit"]}', "> 0"),
+    (_SPEED + '{uniform = [[0.1], "station_keeping_limit"]}', "finite speed"),
+    (_SPEED + '{uniform = ["a", 1.1]}', "two finite numbers"),
 ])
-def test_a_vehicle_field_that_is_no_number_is_named(tmp_path, entry, says):
+def test_a_bad_distribution_is_named_with_its_file_and_key(tmp_path, entry, says):
     p = tmp_path / "bad.toml"
-    p.write_text(f'controller = "pd"\n[monte_carlo]\nn = 2\n{entry}\n')
-    with pytest.raises(InputError, match="monte_carlo") as err:
+    p.write_text(f'controller = "pd"\nscenario = "current"\n[monte_carlo]\nn = 2\n{entry}\n')
+    key = entry.split(" = ", 1)[0]
+    with pytest.raises(InputError, match=f"monte_carlo.{key}") as err:
         load_sweep_spec(p)
     assert says in str(err.value) and str(p) in str(err.value)
-
-
-@pytest.mark.parametrize("entry, says", [
-    ('{uniform = ["station_keeping_limit"]}', 'give [low, "station_keeping_limit"]'),
-    ('{uniform = [0.0, "station_keeping_limit", 3]}', 'give [low, "station_keeping_limit"]'),
-    ('{loguniform = [0.0, "station_keeping_limit"]}', "> 0"),
-    ('{uniform = [[0.1], "station_keeping_limit"]}', "finite speed"),
-    ('{uniform = ["a", 1.1]}', "two finite numbers"),
-])
-def test_a_malformed_named_bound_is_named(tmp_path, entry, says):
-    p = tmp_path / "bad.toml"
-    p.write_text(f'controller = "pd"\nscenario = "current"\n[monte_carlo]\nn = 2\n"scenario.current_speed" = {entry}\n')
-    with pytest.raises(InputError, match='monte_carlo."scenario.current_speed"') as err:
-        load_sweep_spec(p)
-    assert says in str(err.value)
 
 
 def test_the_named_limit_of_a_velocity_loop_is_where_it_holds(tmp_path):
