@@ -329,12 +329,14 @@ class SweepSpec:
         with it (`rovlab.sim.distributions.follow_mass`)."""
         from rovlab.sim.distributions import field_value, follow_mass
 
+        fields = [(name, v) for name, v in params.items()
+                  if name.startswith("vehicle.") and name[8:] not in VEHICLE_FACTORS]
+        if not fields:
+            return {}    # (the common case: no dump of the vehicle file per case)
         data = vehicle.spec.model_dump(mode="python")
         changes = {}
-        for name, v in params.items():
-            ns, _, path = name.partition(".")
-            if ns != "vehicle" or path in VEHICLE_FACTORS:
-                continue
+        for name, v in fields:
+            path = name[8:]
             nominal = field_value(data, path, vehicle.source)
             changes[path] = float(v) * float(nominal) if self.field_scale(name) == "factor" else v
         return follow_mass(changes, data) if changes else changes
