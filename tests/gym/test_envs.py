@@ -357,3 +357,24 @@ def test_bench_returns_the_figures():
     assert out["plant_steps_per_second"] > 0 and out["dt"] == out["control_dt"] == 0.05
     with pytest.raises(InputError, match="env_id"):
         vector_steps_per_second(num_envs=2, steps=1, env_id="CartPole-v1")
+
+
+def test_a_current_speed_given_replaces_the_tasks_current_fraction():
+    """docs/gym.md section 7: a key given replaces the task's default draw; the current's speed
+    and its fraction of the limit are one draw spelled two ways (both given: refused)."""
+    env = gymnasium.make("rovlab/StationKeeping-v0", randomize={"scenario.current_speed": ("uniform", 0.0, 0.05)})
+    core = env.unwrapped._core
+    assert "current_fraction" not in core.randomization.scenario and "current_speed" in core.randomization.scenario
+    env.reset(seed=3)
+    with pytest.raises(InputError, match="not both"):
+        gymnasium.make("rovlab/StationKeeping-v0",
+                       randomize={"scenario.current_speed": 0.05, "scenario.current_fraction": 0.1})
+
+
+def test_an_mpc_is_a_baseline_policy_too():
+    """ControllerPolicy copies its controller: an MPC's DAQP workspace rebuilds itself."""
+    env = gymnasium.make("rovlab/StationKeeping-v0")
+    policy = ControllerPolicy(env, "mpc-velocity")
+    obs, info = env.reset(seed=0)
+    action = policy(obs, info)
+    assert np.isfinite(action).all() and np.shape(action) == env.action_space.shape

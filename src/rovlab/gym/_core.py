@@ -182,6 +182,13 @@ class Core:
             if not isinstance(randomize, dict):
                 raise InputError(f"{where}: randomize = {randomize!r}: needs a dict of field -> distribution "
                                  "(docs/gym.md)")
+            # the caller's current speed replaces the task's current fraction (and the other way
+            # round): they are two spellings of one draw, and a key given replaces the default
+            keys = {str(k).removeprefix("vehicle.") for k in randomize}
+            for mine, default in (("scenario.current_speed", "scenario.current_fraction"),
+                                  ("scenario.current_fraction", "scenario.current_speed")):
+                if mine in keys and default not in keys:
+                    spec.pop(default, None)
             spec.update(randomize)
         scen_ok = ("current_speed", "current_fraction", "current_direction", "current_attack")
         if self.tether:

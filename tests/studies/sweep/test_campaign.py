@@ -148,6 +148,7 @@ _SPEED = '"scenario.current_speed" = '
     ('"vehicle.thrusters.0.max_thrust" = {uniform = [-1.0, 2.0]}', "makes -70.0"),
     ('"vehicle.thrusters.0.max_thrust" = {uniform = [1.0, 2.0], scale = "values"}', "choose"),
     ('"controller.Kp" = {uniform = [1.0, 2.0], scale = "value"}', "vehicle-file fields"),
+    ('"vehicle.rigid_body.mass" = {uniform = [100.0, 120.0]}', 'scale = "value"'),
     # the named bound
     (_SPEED + '{uniform = ["station_keeping_limit"]}', 'give [low, "station_keeping_limit"]'),
     (_SPEED + '{uniform = [0.0, "station_keeping_limit", 3]}', 'give [low, "station_keeping_limit"]'),
@@ -182,8 +183,8 @@ def test_the_named_limit_of_a_velocity_loop_is_where_it_holds(tmp_path):
 
 def test_a_grid_value_the_vehicle_file_refuses_is_named(tmp_path):
     p = tmp_path / "bad.toml"
-    p.write_text('controller = "pd"\n[grid]\n"vehicle.thrusters.0.max_thrust" = [50.0, -3.0]\n')
-    with pytest.raises(InputError, match=r'grid."vehicle.thrusters.0.max_thrust": value -3.0') as err:
+    p.write_text('controller = "pd"\n[grid]\n"vehicle.thrusters.0.max_thrust" = [0.5, -0.05]\n')
+    with pytest.raises(InputError, match=r'grid."vehicle.thrusters.0.max_thrust": value -0.05') as err:
         load_sweep_spec(p)
     assert "greater than 0" in str(err.value)
 

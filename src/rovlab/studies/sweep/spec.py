@@ -34,6 +34,8 @@ __all__ = ["Case", "Distribution", "SweepSpec", "load_sweep_spec", "check_cases"
 
 #: the parameter namespaces of [grid] and [monte_carlo] keys
 NAMESPACES = ("controller", "scenario", "vehicle")
+#: the largest factor a sweep takes on a vehicle-file field (beyond: a value meant, refused)
+MAX_FIELD_FACTOR = 10.0
 #: the `Vehicle.perturbed` factors a sweep can vary (``vehicle.added_mass``, ``vehicle.damping``)
 VEHICLE_FACTORS = ("added_mass", "damping")
 #: the special scenario parameter: the current's speed, keeping the scenario's attack and sideslip
@@ -554,7 +556,14 @@ def _check_value(name: str, value, controller: str, key: str, r: _Reader, case: 
         from rovlab.sim.distributions import field_value, follow_mass
 
         data = r.vehicle.spec.model_dump(mode="python")
-        made = value * field_value(data, pname, r.vehicle.source) if scale == "factor" else value
+        nominal = field_value(data, pname, r.vehicle.source)
+        if scale == "factor" and abs(value) > MAX_FIELD_FACTOR:
+            # mass = [100, 120] meant as kilograms would make a 12 t vehicle the rules accept
+            raise r.error(key, f"{at}value {value!r} is a factor on the file's {pname} ({nominal!r}), making "
+                               f"{value * nominal!r}: a factor beyond {MAX_FIELD_FACTOR:g} is taken for a value "
+                               "given by mistake; draw values with scale = \"value\" in [monte_carlo] (a grid's "
+                               "values are factors)")
+        made = value * nominal if scale == "factor" else value
         try:
             r.vehicle.with_fields(follow_mass({pname: made}, data))
         except RovlabError as exc:
