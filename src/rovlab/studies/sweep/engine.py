@@ -56,6 +56,8 @@ DEFAULT_BATCH_SECONDS = 0.05
 #: batches in flight per worker thread: one running and one waiting, so no worker idles while a
 #: result travels back and the next batch is sent
 BATCHES_PER_WORKER = 2
+#: cases beyond which summary.json is written on one line
+LARGE_SUMMARY = 1000
 #: `run_sweep`'s scheduler that runs the tasks in the calling process
 IN_PROCESS = "in-process"
 #: the most cases one task carries, however cheap a case is (bounds the work lost with a worker)
@@ -749,7 +751,8 @@ def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case]
     summary = SweepSummary(n_cases=len(cases), n_ok=n_ok, n_failed=len(cases) - n_ok, n_skipped=n_skipped,
                            rows=rows, out_dir=out, parameters=spec.parameters, mode=spec.mode)
     atomic_write_text(out / "summary.csv", _csv_text(rows))
-    atomic_write_json(out / "summary.json", _finite(summary.to_dict()))
+    # a large sweep's summary on one line (the indented encoder is pure Python: 6 s for 10,000 rows)
+    atomic_write_json(out / "summary.json", _finite(summary.to_dict()), indent=2 if len(rows) <= LARGE_SUMMARY else None)
     if isinstance(spec, FunctionSweep):
         return summary  # no metric to plot: the function's results are its caller's to draw
     from rovlab.plot.sweep import plot_sweep
