@@ -228,8 +228,12 @@ def _lanes_for(B: int, lanes: int | None) -> int:
     # threads: 4 chunks of 48, not 3 of 64 of which one thread would run two: measured 3.1 s
     # against 4.4 s), lanes a multiple of 8 (one AVX-512 register of float64)
     threads = max(1, get_num_threads())
-    chunks = -(-max(1, -(-B // LANES)) // threads) * threads
-    return int(min(LANES, max(8, -(-(-(-B // chunks)) // 8) * 8)))
+    chunks = _ceil(_ceil(B, LANES), threads) * threads
+    return int(min(LANES, max(8, _ceil(_ceil(B, chunks), 8) * 8)))
+
+
+def _ceil(a: int, b: int) -> int:
+    return -(-a // b)
 
 
 def _check_batch(vehicles, controllers, scenarios):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from rovlab.control.batched import mv
-from rovlab.control.mpc.laguerre_mpc import LaguerreMPC
+from rovlab.control.mpc.laguerre_mpc import apply_bounds
 
 __all__ = ["LaguerreBatch", "DecentralizedBatch", "laguerre_key", "decentralized_key"]
 
@@ -120,8 +120,8 @@ class _LaguerreStack:
                 eta[b] = x
                 if status != "optimal":
                     self.infeasible[b] += 1
-        # LaguerreMPC's own clipping, on the stacked bounds (self holds them under its names)
-        u, udot = LaguerreMPC.apply_bounds(self, mv(self.L0T, eta), u_prev)
+        # the single controller's clipping, on the stacked bounds
+        u, udot = apply_bounds(self, mv(self.L0T, eta), u_prev)
         self.u = u
         self.udot = udot
         return u

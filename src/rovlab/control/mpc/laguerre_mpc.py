@@ -492,6 +492,26 @@ def _reference_weights(A_alpha, B, L0_blk, A_blk, Q_alpha, C, alpha, Tp, h):
     return np.array(out)
 
 
+def apply_bounds(mpc, udot, u_prev):
+    """``(u, u')``: the rate ``u'`` of the law clipped at ``mpc``'s rate bounds, ``u = u_prev +
+    u' dt`` clipped at its amplitude bounds (and ``u'`` the rate that then applies).
+    Elementwise, so ``mpc`` may be a `LaguerreMPC` or a stack of them with stacked bounds
+    (`rovlab.control.mpc.batch`): it needs ``dt``, ``dumin``, ``dumax``, ``umin``, ``umax``,
+    ``_has_rate`` and ``_has_amp``."""
+    if mpc._has_rate:
+        # the rate bound is an actuator limit: enforced on whatever the law produced (a softened
+        # QP, an optimum accepted within the QP tolerance, constraint instants without tau = 0);
+        # a no-op whenever the QP's own rows held
+        udot = np.minimum(np.maximum(udot, mpc.dumin), mpc.dumax)
+    u = u_prev + udot * mpc.dt
+    if mpc._has_amp:
+        u = np.minimum(np.maximum(u, mpc.umin), mpc.umax)
+        # amplitude wins over rate: only from a u_prev outside the box (reset(u0) beyond it) can
+        # this clip make the applied rate exceed its bound (documented above)
+        udot = (u - u_prev) / mpc.dt
+    return u, udot
+
+
 class LaguerreMPC:
     """The sampled Laguerre MPC produced by `LaguerreMPCDesign.design`.
 
@@ -655,21 +675,8 @@ class LaguerreMPC:
         return u.copy()
 
     def apply_bounds(self, udot, u_prev):
-        """``(u, u')``: the rate ``u'`` of the law clipped at the rate bounds, ``u = u_prev + u' dt``
-        clipped at the amplitude bounds (and ``u'`` the rate that then applies).  Elementwise, so
-        it serves a stack of lanes with the same bounds' shapes (`rovlab.control.mpc.batch`)."""
-        if self._has_rate:
-            # the rate bound is an actuator limit: enforced on whatever the law produced (a
-            # softened QP, an optimum accepted within the QP tolerance, constraint instants
-            # without tau = 0); a no-op whenever the QP's own rows held
-            udot = np.minimum(np.maximum(udot, self.dumin), self.dumax)
-        u = u_prev + udot * self.dt
-        if self._has_amp:
-            u = np.minimum(np.maximum(u, self.umin), self.umax)
-            # amplitude wins over rate: only from a u_prev outside the box (reset(u0) beyond it)
-            # can this clip make the applied rate exceed its bound (documented above)
-            udot = (u - u_prev) / self.dt
-        return u, udot
+        """``(u, u')`` of the law's rate ``udot`` from ``u_prev`` (`apply_bounds`)."""
+        return apply_bounds(self, udot, u_prev)
 
     def _solve_qp(self, f, eta_unc, lo, hi):
         tol = self._feas_tol

@@ -408,8 +408,9 @@ def run_cases(spec: SweepSpec, cases: list[Case]) -> list[dict]:
             continue
         # a numpy-batched law (the MPC) pays off only among controllers of one structure
         # (`batch_key`): those are batched together, each other structure on its own
-        numpy_law = None if kernel_of(ctrl) is not None else batch_key(ctrl)
-        batchable = ((kernel_of(ctrl) is not None or numpy_law is not None)
+        compiled = kernel_of(ctrl) is not None
+        numpy_law = None if compiled else batch_key(ctrl)
+        batchable = ((compiled or numpy_law is not None)
                      and not (sc.tether and sc.tether_model == "solver")
                      and (ctrl.output_kind != "tau_c" or plant.allocator.method == "clip"))
         if not batchable:
