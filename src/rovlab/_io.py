@@ -48,7 +48,8 @@ import numpy as np
 
 from rovlab.errors import InputError, RovlabError
 
-__all__ = ["atomic_write", "atomic_write_text", "atomic_write_json", "atomic_directory",
+__all__ = ["atomic_write", "atomic_write_text", "atomic_write_json", "atomic_write_many", "json_text",
+           "atomic_directory",
            "check_output_directory", "output_policy", "OutputPolicy", "OUTPUT_MARKER", "survey_output",
            "OutputSurvey", "read_manifest", "write_manifest", "hash_files", "recover_siblings",
            "fault_error", "describe", "output_lock", "lock_path"]
@@ -233,7 +234,7 @@ def _jsonable(obj: Any, where: str) -> Any:
     )
 
 
-def atomic_write_json(path: str | os.PathLike[str], obj: Any, indent: int | None = 2) -> Path:
+def atomic_write_json(path: str | os.PathLike[str], obj: Any, indent: int | None = 2, *, plain: bool = False) -> Path:
     """Write ``obj`` as JSON atomically (sorted keys, indent 2, trailing newline).
 
     numpy scalars become Python numbers, numpy arrays nested lists, path objects strings.  The
@@ -249,6 +250,8 @@ def atomic_write_json(path: str | os.PathLike[str], obj: Any, indent: int | None
     indent : int or None
         None writes one line, with the C encoder: ten times faster on a large file (the
         summary of a 10,000-case campaign: 38 MB indented, 6 s), as deterministic.
+    plain : bool, default False
+        ``obj`` is known to be plain JSON: skip the checking walk (`json_text`).
 
     Returns
     -------
@@ -261,9 +264,129 @@ def atomic_write_json(path: str | os.PathLike[str], obj: Any, indent: int | None
         ``obj`` holds NaN or infinity, or a value with no JSON form; the message gives its place
         (``$.metrics.iae[3]``).  Nothing is written then.
     """
-    plain = _jsonable(obj, "$")
-    text = json.dumps(plain, sort_keys=True, indent=indent, allow_nan=False, ensure_ascii=False)
-    return atomic_write_text(path, text + "\n")
+    return atomic_write_text(path, json_text(obj, indent, plain=plain))
+
+
+def json_text(obj: Any, indent: int | None = 2, *, plain: bool = False) -> str:
+    """The text `atomic_write_json` writes for ``obj`` (sorted keys, trailing newline).
+
+    Parameters
+    ----------
+    obj : object
+        As `atomic_write_json`.
+    indent : int or None
+        As `atomic_write_json`.
+    plain : bool, default False
+        ``obj`` is already plain JSON (dicts with string keys, lists, str, int, float, bool,
+        None: a record rovlab built itself, e.g. a sweep's case record): encoded at once, without
+        the checking walk that converts numpy values and names a bad value's place (half the time
+        of a small record).  Anything the encoder refuses (a numpy value, NaN) still goes
+        through the walk, so the result, or the error, is the same as without ``plain``.
+
+    Raises
+    ------
+    RovlabError
+        As `atomic_write_json`.
+    """
+    if plain:
+        try:
+            return json.dumps(obj, sort_keys=True, indent=indent, allow_nan=False, ensure_ascii=False) + "\n"
+        except (TypeError, ValueError):
+            pass  # not plain after all: the walk below converts it or names the offending value
+    text = json.dumps(_jsonable(obj, "$"), sort_keys=True, indent=indent, allow_nan=False, ensure_ascii=False)
+    return text + "\n"
+
+
+def _flush_to_disk(paths: list[Path]) -> None:
+    """Make the content of the files ``paths`` durable: one ``sync`` of the file systems where
+    the OS has it (one flush for a batch of files instead of one ``fsync`` each: a sweep writes
+    thousands of small case files), else an ``fsync`` per file."""
+    if hasattr(os, "sync"):
+        os.sync()
+        return
+    for p in paths:  # pragma: no cover - Windows
+        _fsync(p)
+
+
+def atomic_write_many(folder: str | os.PathLike[str], files: Mapping[str, str | bytes]) -> dict[str, "FileRecord"]:
+    """Write several files atomically, as `atomic_write` does one: each is complete under its
+    final name or absent, with one flush to the disk for all of them.
+
+    Every file is first written to its temporary sibling, then all are flushed to the disk
+    together (`_flush_to_disk`), then each is moved into place and the directories are flushed:
+    a power cut at any point leaves each final name with its old content, absent, or complete.
+
+    Parameters
+    ----------
+    folder : path
+        The folder the names are relative to.
+    files : mapping
+        ``relative name -> content`` (str is written as UTF-8, byte for byte).  Each name's
+        directory must exist.
+
+    Returns
+    -------
+    dict
+        ``relative name -> FileRecord`` (size, SHA-256 of the content, stat identity), so the
+        caller can list them in a manifest without reading them back.
+
+    Raises
+    ------
+    RovlabError
+        A directory does not exist, or a name is a directory.
+    OSError
+        As the OS raises it (disk full, read-only).  The files written completely before it are
+        still moved into place (a disk that fills keeps what fitted) and listed in the
+        exception's ``written`` attribute (the mapping this function returns).  In every failure
+        the temporary files not moved into place are removed.
+    """
+    folder = Path(folder)
+    staged: list[tuple[str, Path, Path, bytes]] = []
+    parents: set[Path] = set()
+
+    def commit(complete: list) -> dict:
+        """Flush the complete temporaries, then move them into place: each final name holds
+        its old content or the new one, whole, whenever the power goes."""
+        moved = 0
+        try:
+            _flush_to_disk([s[2] for s in complete])
+            for rel, final, tmp, _ in complete:
+                try:
+                    os.replace(tmp, final)
+                except IsADirectoryError:
+                    raise RovlabError(f"cannot write {final}: a directory of that name exists") from None
+                moved += 1
+        finally:
+            for _, _, tmp, _ in complete[moved:]:
+                _remove_quietly(tmp)
+            for parent in {s[1].parent for s in complete[:moved]}:
+                _fsync(parent)
+        return {rel: FileRecord(len(data), hashlib.sha256(data).hexdigest(), _ident(os.lstat(final)))
+                for rel, final, _, data in complete}
+
+    try:
+        for rel, data in files.items():
+            final = folder / rel
+            if final.parent not in parents:
+                if not final.parent.is_dir():
+                    raise RovlabError(f"cannot write {final}: directory {final.parent} does not exist; create it first")
+                parents.add(final.parent)
+            data = data.encode("utf-8") if isinstance(data, str) else bytes(data)
+            tmp = _temp_sibling(final)
+            try:
+                with open(tmp, "xb") as fh:
+                    fh.write(data)
+            except OSError as exc:
+                _remove_quietly(tmp)
+                exc.written = commit(staged)
+                staged = []
+                raise
+            staged.append((rel, final, tmp, data))
+    except BaseException:
+        for _, _, tmp, _ in staged:
+            _remove_quietly(tmp)
+        raise
+    return commit(staged)
 
 
 # ====================================================================================== folders
@@ -278,6 +401,9 @@ def atomic_write_json(path: str | os.PathLike[str], obj: Any, indent: int | None
 OUTPUT_MARKER = ".rovlab-output"
 #: the manifest format (the ``rovlab_output`` field)
 MANIFEST_FORMAT = 1
+#: entries of a JSON file beyond which rovlab writes it on one line, with the C encoder (a 10,000-case
+#: sweep's summary: 38 MB indented took 6 s in Python's indenting encoder)
+COMPACT_ENTRIES = 1000
 #: entries a message names before "and N more"
 SHOWN = 5
 
@@ -724,8 +850,10 @@ def _manifest_doc(kind: str, files: Mapping[str, FileRecord], dirs, state: str) 
 
 def write_manifest(folder, kind: str, files: Mapping[str, FileRecord], dirs=(), *, state: str = "complete"
                    ) -> Path:
-    """Write (atomically) the manifest of ``folder``: ``kind`` and the files rovlab wrote there."""
-    return atomic_write_json(Path(folder) / OUTPUT_MARKER, _manifest_doc(kind, files, dirs, state))
+    """Write (atomically) the manifest of ``folder``: ``kind`` and the files rovlab wrote there
+    (on one line beyond `COMPACT_ENTRIES` files: a sweep's manifest is rewritten every few seconds)."""
+    return atomic_write_json(Path(folder) / OUTPUT_MARKER, _manifest_doc(kind, files, dirs, state),
+                             indent=2 if len(files) <= COMPACT_ENTRIES else None, plain=True)
 
 
 def _walk_written(root: Path) -> tuple[list[str], list[str]]:

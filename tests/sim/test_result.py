@@ -15,7 +15,10 @@ from rovlab._io import (
     atomic_directory,
     atomic_write,
     atomic_write_json,
+    atomic_write_many,
     atomic_write_text,
+    hash_files,
+    json_text,
 )
 from rovlab.sim.result import SignalGroup, SimResult
 
@@ -393,6 +396,59 @@ def test_atomic_write_errors(tmp_path):
     with pytest.raises(RovlabError, match="without creating"):
         atomic_write(tmp_path / "f.txt", lambda tmp: None)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_atomic_write_many_writes_all_and_returns_their_manifest_records(tmp_path):
+    (tmp_path / "cases").mkdir()
+    (tmp_path / "cases" / "a.json").write_text("old")
+    files = {"cases/a.json": '{"a": 1}\n', "cases/b.json": b"\x00\x01", "top.txt": "t\u00e9\r\n"}
+    rec = atomic_write_many(tmp_path, files)
+    for rel, data in files.items():
+        assert (tmp_path / rel).read_bytes() == (data.encode() if isinstance(data, str) else data)
+    # the records equal what the manifest would get by reading the files back
+    assert rec == hash_files(tmp_path, list(files))
+    assert sorted(p.name for p in (tmp_path / "cases").iterdir()) == ["a.json", "b.json"]  # no temporaries
+    with pytest.raises(RovlabError, match="does not exist"):
+        atomic_write_many(tmp_path, {"x.txt": "x", "nope/y.txt": "y"})
+    assert not (tmp_path / "x.txt").exists()  # refused before anything was moved into place
+    (tmp_path / "d.json").mkdir()
+    with pytest.raises(RovlabError, match="a directory of that name"):
+        atomic_write_many(tmp_path, {"d.json": "x"})
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cases", "d.json", "top.txt"]
+
+
+def test_atomic_write_many_on_a_full_disk_keeps_the_files_that_fitted(tmp_path, monkeypatch):
+    import builtins
+    import errno
+
+    real_open = builtins.open
+    opened = []
+
+    def full_after_two(path, mode="r", *a, **k):
+        if "x" in mode:
+            opened.append(path)
+            if len(opened) == 3:
+                raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real_open(path, mode, *a, **k)
+
+    monkeypatch.setattr(builtins, "open", full_after_two)
+    with pytest.raises(OSError) as info:
+        atomic_write_many(tmp_path, {f"c{i}.json": f"{i}" for i in range(5)})
+    monkeypatch.setattr(builtins, "open", real_open)
+    assert info.value.errno == errno.ENOSPC
+    assert sorted(info.value.written) == ["c0.json", "c1.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c0.json", "c1.json"]  # whole, no temporaries
+    assert [(tmp_path / f"c{i}.json").read_text() for i in range(2)] == ["0", "1"]
+
+
+def test_json_text_plain_is_the_checked_text_or_its_error():
+    rec = {"b": [1, 2.5, None, True], "a": {"z": "\u00e9", "y": {}}, "c": 1e-300}
+    for indent in (2, None):
+        assert json_text(rec, indent, plain=True) == json_text(rec, indent)
+    # what the encoder cannot take goes through the checking walk: same text, or the named error
+    assert json_text({"x": np.float64(1.5), "n": np.arange(2)}, plain=True) == json_text({"x": 1.5, "n": [0, 1]})
+    with pytest.raises(RovlabError, match=r"\$\.m\[1\] is nan"):
+        json_text({"m": [1.0, float("nan")]}, plain=True)
 
 
 def test_atomic_write_text_and_json(tmp_path):

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-__all__ = ["CAMPAIGN_METRICS", "campaign_report", "campaign_dataset", "campaign_figures"]
+__all__ = ["CAMPAIGN_METRICS", "campaign_columns", "campaign_report", "campaign_dataset", "campaign_figures"]
 
 #: the metrics a campaign reports: name -> (how to read it from a case's metrics, unit)
 CAMPAIGN_METRICS = {
@@ -61,7 +61,11 @@ def _reason(rec: dict) -> str | None:
     return "cannot hold" if summary.startswith("cannot hold") else "not stable"
 
 
-def _columns(records: list, drawn: list) -> tuple[dict, dict, np.ndarray, list]:
+def campaign_columns(records: list, drawn: list) -> tuple[dict, dict, np.ndarray, list]:
+    """What the report, the dataset and the figures read from the records, as columns:
+    ``(P, M, failed, reasons)``: the drawn parameters and the `CAMPAIGN_METRICS` (name -> array
+    over the cases, NaN where absent), whether each case failed, and why (`_reason`).  Computed
+    once and passed as ``columns=`` to the three (the figures then need no records at all)."""
     P = {k: np.array([_number(r.get("params", {}).get(k)) for r in records]) for k in drawn}
     M = {name: np.array([_number(get(r.get("metrics") or {})) if r.get("status") == "ok" else np.nan
                          for r in records]) for name, (get, _) in CAMPAIGN_METRICS.items()}
@@ -70,13 +74,14 @@ def _columns(records: list, drawn: list) -> tuple[dict, dict, np.ndarray, list]:
     return P, M, failed, reasons
 
 
-def campaign_report(records: list, drawn: list) -> dict:
+def campaign_report(records: list, drawn: list, *, columns=None) -> dict:
     """The campaign's report (module docstring) from its case records (``cases/*.json``) and the
-    names of the drawn parameters (``[monte_carlo]`` keys)."""
+    names of the drawn parameters (``[monte_carlo]`` keys); ``columns``: their
+    `campaign_columns`, if computed already."""
     from scipy.stats import spearmanr
 
     n = len(records)
-    P, M, failed, reasons = _columns(records, drawn)
+    P, M, failed, reasons = columns or campaign_columns(records, drawn)
     counts: dict = {}
     for x in reasons:
         if x is not None:
@@ -120,13 +125,15 @@ def campaign_report(records: list, drawn: list) -> dict:
                       "parameter; quantiles over the cases that ran"}
 
 
-def campaign_dataset(records: list, drawn: list):
+def campaign_dataset(records: list | None, drawn: list, *, columns=None, case_ids=None):
     """The cases as an `xarray.Dataset`: dimension ``case`` (the case ids), a variable per drawn
-    parameter (``param_<name>``) and per metric, ``failed`` and ``reason``."""
+    parameter (``param_<name>``) and per metric, ``failed`` and ``reason`` (``columns``: as
+    `campaign_report`; with ``columns`` and ``case_ids``, ``records`` may be None)."""
     import xarray as xr
 
-    P, M, failed, reasons = _columns(records, drawn)
-    coords = {"case": ("case", np.array([r["case_id"] for r in records], dtype=str))}
+    P, M, failed, reasons = columns or campaign_columns(records, drawn)
+    ids = case_ids if case_ids is not None else [r["case_id"] for r in records]
+    coords = {"case": ("case", np.array(ids, dtype=str))}
     data = {f"param_{k}": ("case", v) for k, v in P.items()}
     data.update({k: ("case", v, {"units": CAMPAIGN_METRICS[k][1]}) for k, v in M.items()})
     data["failed"] = ("case", failed)
@@ -134,12 +141,13 @@ def campaign_dataset(records: list, drawn: list):
     return xr.Dataset(data, coords=coords, attrs={"drawn": ", ".join(drawn)})
 
 
-def campaign_figures(report: dict, records: list, drawn: list) -> dict:
+def campaign_figures(report: dict, records: list | None, drawn: list, *, columns=None) -> dict:
     """{name: Figure}: histograms of the metrics with their quantiles, the sensitivity matrix,
-    and the cases against the two drawn parameters the failures depend on most."""
+    and the cases against the two drawn parameters the failures depend on most (``columns``: as
+    `campaign_report`; given, ``records`` may be None)."""
     from rovlab.plot._figure import subplots
 
-    P, M, failed, _ = _columns(records, drawn)
+    P, M, failed, _ = columns or campaign_columns(records, drawn)
     figs = {}
     names = [k for k in CAMPAIGN_METRICS if k in report["quantiles"]]
     if names:

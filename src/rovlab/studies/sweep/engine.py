@@ -42,7 +42,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from rovlab.errors import InputError, RovlabError
-from rovlab._io import _final_path, atomic_write, atomic_write_json, atomic_write_text
+from rovlab._io import (COMPACT_ENTRIES, _final_path, atomic_write, atomic_write_json, atomic_write_many,
+                        atomic_write_text, json_text)
 from rovlab.studies.sweep.folder import SweepFolder
 from rovlab.studies.sweep.spec import SPEC_FORMAT, VEHICLE_FACTORS, Case, SweepSpec, _plain, load_sweep_spec
 
@@ -56,8 +57,8 @@ DEFAULT_BATCH_SECONDS = 0.05
 #: batches in flight per worker thread: one running and one waiting, so no worker idles while a
 #: result travels back and the next batch is sent
 BATCHES_PER_WORKER = 2
-#: cases beyond which summary.json is written on one line
-LARGE_SUMMARY = 1000
+#: cases beyond which the case files and summary.json are written on one line (the C encoder)
+LARGE_SUMMARY = COMPACT_ENTRIES
 #: `run_sweep`'s scheduler that runs the tasks in the calling process
 IN_PROCESS = "in-process"
 #: the most cases one task carries, however cheap a case is (bounds the work lost with a worker)
@@ -535,21 +536,28 @@ def _read_record(path: Path, case_id: str) -> dict | None:
         return None
     if not isinstance(rec, dict) or rec.get("case_id") != case_id or rec.get("status") not in ("ok", "failed"):
         return None
-    return rec
+    # Python's json reads NaN and Infinity, which a file rovlab wrote never holds (an edited one
+    # may): the summary gets them as null, as the engine records them
+    return _finite(rec)
 
 
 @contextlib.contextmanager
 def _dask_client(scheduler: str | None, workers: int | None):
     """A Client on a LocalCluster we start (and close), or on the user's scheduler (left open)."""
+    import dask.config
     from distributed import Client, LocalCluster
 
     if scheduler is None:
         try:
             # one numba thread per worker process: the workers are the parallelism (a batched
-            # case group would otherwise start a thread per core in every worker)
-            cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
-                                   dashboard_address=":0",  # no fixed port: 8787 may be taken
-                                   env={"NUMBA_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE"})
+            # case group would otherwise start a thread per core in every worker).  No statistical
+            # profiler: a worker samples its task thread's stack every 10 ms by default, taking the
+            # GIL from the cases' Python (measured on the 10,000-case campaign: 92 s of worker time
+            # with it, 79 s without); the nannies hand this config to their worker processes
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                cluster = LocalCluster(n_workers=workers or 2, threads_per_worker=1, processes=True,
+                                       dashboard_address=":0",  # no fixed port: 8787 may be taken
+                                       env={"NUMBA_NUM_THREADS": "1", "OMP_WAIT_POLICY": "PASSIVE"})
         except Exception as exc:  # noqa: BLE001 - whatever stops it, the user needs the reason
             raise RovlabError(f"could not start a local dask cluster: {type(exc).__name__}: {exc}") from None
         try:
@@ -574,7 +582,7 @@ def _dask_client(scheduler: str | None, workers: int | None):
         client.close()
 
 
-def _run_on_cluster(client, spec: SweepSpec, pending: list[Case], write: Callable[[dict], None],
+def _run_on_cluster(client, spec: SweepSpec, pending: list[Case], write: Callable[[list], None],
                     batch_seconds: float, out: Path) -> None:
     """Submit ``pending`` in batches and ``write`` every record as its batch completes."""
     from distributed import as_completed
@@ -631,11 +639,11 @@ def _run_on_cluster(client, spec: SweepSpec, pending: list[Case], write: Callabl
                               "running its cases one per task", len(batch), batch[0].case_id)
                     singles.extend(batch)
                 else:
-                    write({"case_id": batch[0].case_id, "params": _plain(batch[0].params),
-                           "status": "failed", "seconds": None,
-                           "error": {"type": "KilledWorker",
-                                     "message": f"every worker that ran this case died ({exc}); the "
-                                                "case crashes its process (memory? a fault in compiled code?)"}})
+                    write([{"case_id": batch[0].case_id, "params": _plain(batch[0].params),
+                            "status": "failed", "seconds": None,
+                            "error": {"type": "KilledWorker",
+                                      "message": f"every worker that ran this case died ({exc}); the "
+                                                 "case crashes its process (memory? a fault in compiled code?)"}}])
             except (Exception, asyncio.CancelledError) as exc:  # noqa: BLE001
                 # a worker that dies after finishing a batch but before the client fetched the
                 # result takes the result with it: the future comes back "lost" (and distributed
@@ -656,8 +664,7 @@ def _run_on_cluster(client, spec: SweepSpec, pending: list[Case], write: Callabl
             else:
                 if res["warm"]:
                     warm_times.extend(r["seconds"] for r in res["records"])
-                for rec in res["records"]:
-                    write(rec)
+                write(res["records"])
             fill()
     finally:
         if in_flight:
@@ -679,7 +686,7 @@ def _flat_metrics(m: dict) -> dict:
         if isinstance(v, dict):
             if k == "two_norm":
                 vals = [x for x in v.values() if x is not None]
-                flat["two_norm_total"] = float(sum(vals)) if len(vals) == len(v) else None
+                flat["two_norm_total"] = _finite(float(sum(vals))) if len(vals) == len(v) else None
             # the files hold sorted keys; the table reads better in the model's DOF order
             for sub in sorted(v, key=lambda d: (dof_order.get(d, len(dof_order)), d)):
                 flat[f"{k}_{sub}"] = v[sub]
@@ -738,49 +745,91 @@ def _csv_text(rows: list[dict]) -> str:
     return buf.getvalue()
 
 
-def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case], n_skipped: int) -> SweepSummary:
-    rows, n_ok, records = [], 0, []
-    for c in cases:
-        rec = _read_record(out / "cases" / f"{c.case_id}.json", c.case_id)
-        if rec is None:
-            raise RovlabError(f"{out / 'cases' / (c.case_id + '.json')}: missing or unreadable after "
-                              "the sweep ran; rerun the same sweep to redo the case")
-        n_ok += rec["status"] == "ok"
-        rows.append(summary_row(spec, c, rec))
-        if spec.mode == "monte_carlo":
-            records.append(rec)
+def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case], n_skipped: int,
+                   rows: dict, records: dict, client=None) -> SweepSummary:
+    """summary.csv, summary.json, summary.png (and a campaign's report) from the rows and, for a
+    Monte Carlo campaign, the records the run kept as it wrote them (``case_id -> row / record``:
+    the case files are not read back).
+
+    The figures are drawn by the cluster's workers (``client``, while this process writes the
+    tables: a 10,000-case campaign's four figures take 2.3 s), which send back their PNG bytes,
+    so a remote cluster draws them as well; without a client, or if the cluster cannot, here.
+    """
+    missing = [c.case_id for c in cases if c.case_id not in rows]
+    if missing:
+        raise RovlabError(f"{out / 'cases' / (missing[0] + '.json')}: missing after the sweep ran "
+                          f"({len(missing)} cases); rerun the same sweep to redo them")
+    rows = [rows[c.case_id] for c in cases]
+    n_ok = sum(r["status"] == "ok" for r in rows)
     summary = SweepSummary(n_cases=len(cases), n_ok=n_ok, n_failed=len(cases) - n_ok, n_skipped=n_skipped,
                            rows=rows, out_dir=out, parameters=spec.parameters, mode=spec.mode)
+    jobs, report = [], None
+    if not isinstance(spec, FunctionSweep):  # a function's results have no common metric to plot
+        # what `plot_sweep` reads of a row: a tenth of the rows' size to send
+        keys = ("status", "two_norm_total", "stable", "varied", *spec.parameters)
+        jobs.append((_sweep_figure, ([{k: r.get(k) for k in keys} for r in rows], spec.parameters, spec.mode,
+                                     f"{spec.controller}: {Path(spec.source).name}")))
+        if spec.mode == "monte_carlo":
+            report, columns = _campaign_report(spec, [records[c.case_id] for c in cases])
+            jobs.append((_campaign_figures, (report, columns, list(spec.distributions))))
+    futures = [client.submit(f, *a, pure=False) for f, a in jobs] if client is not None else None
     atomic_write_text(out / "summary.csv", _csv_text(rows))
-    # a large sweep's summary on one line (the indented encoder is pure Python: 6 s for 10,000 rows)
-    atomic_write_json(out / "summary.json", _finite(summary.to_dict()), indent=2 if len(rows) <= LARGE_SUMMARY else None)
-    if isinstance(spec, FunctionSweep):
-        return summary  # no metric to plot: the function's results are its caller's to draw
-    from rovlab.plot.sweep import plot_sweep
+    # the rows are plain and finite (`summary_row` of finite records); a large sweep's summary on
+    # one line (the indenting encoder is pure Python: 6 s for 10,000 rows)
+    atomic_write_json(out / "summary.json", summary.to_dict(), indent=2 if len(rows) <= LARGE_SUMMARY else None,
+                      plain=True)
+    if report is not None:
+        from rovlab.studies.montecarlo import campaign_dataset
 
-    fig = plot_sweep(rows, spec.parameters, mode=spec.mode, title=f"{spec.controller}: {Path(spec.source).name}")
-    atomic_write(out / "summary.png", lambda tmp: fig.savefig(tmp, dpi=110))
-    if spec.mode == "monte_carlo":
-        _write_campaign(spec, out, records)
+        atomic_write_json(out / "campaign.json", _finite(report))
+        ds = campaign_dataset(None, list(spec.distributions), columns=columns,
+                              case_ids=[c.case_id for c in cases])
+        atomic_write(out / "campaign.nc", lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
+    pngs: dict = {}
+    for i, (f, a) in enumerate(jobs):
+        if futures is not None:
+            try:
+                pngs.update(futures[i].result())
+                continue
+            except Exception as exc:  # noqa: BLE001 - drawn here instead; a fault of the figure itself shows there
+                _log.info("sweep: the cluster could not draw %s (%s: %s); drawing it here", f.__name__,
+                          type(exc).__name__, exc)
+        pngs.update(f(*a))
+    atomic_write_many(out, pngs)
     return summary
 
 
-def _write_campaign(spec: SweepSpec, out: Path, records: list) -> dict:
-    """A Monte Carlo sweep's report (`rovlab.studies.montecarlo`): campaign.json (failure rate,
-    quantiles, worst cases, sensitivities), campaign.nc (the cases as a labelled Dataset) and the
-    campaign figures."""
-    from rovlab.studies.montecarlo import campaign_dataset, campaign_figures, campaign_report
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110)
+    return buf.getvalue()
+
+
+def _sweep_figure(rows: list, parameters, mode: str, title: str) -> dict:
+    """summary.png's bytes (`rovlab.plot.sweep.plot_sweep`), where it is called (a worker)."""
+    from rovlab.plot.sweep import plot_sweep
+
+    return {"summary.png": _png(plot_sweep(rows, parameters, mode=mode, title=title))}
+
+
+def _campaign_report(spec: SweepSpec, records: list) -> tuple[dict, tuple]:
+    """A Monte Carlo sweep's report (`rovlab.studies.montecarlo.campaign_report`: failure rate,
+    quantiles, worst cases, sensitivities, with the distributions drawn) and its columns."""
+    from rovlab.studies.montecarlo import campaign_columns, campaign_report
 
     drawn = list(spec.distributions)
-    report = campaign_report(records, drawn)
+    columns = campaign_columns(records, drawn)
+    report = campaign_report(records, drawn, columns=columns)
     report["distributions"] = {k: d.to_dict() for k, d in spec.distributions.items()}
     report["controller"], report["vehicle"] = spec.controller, spec.vehicle_name
-    atomic_write_json(out / "campaign.json", _finite(report))
-    ds = campaign_dataset(records, drawn)
-    atomic_write(out / "campaign.nc", lambda tmp: ds.to_netcdf(tmp, engine="h5netcdf"))
-    for name, fig in campaign_figures(report, records, drawn).items():
-        atomic_write(out / f"{name}.png", lambda tmp, f=fig: f.savefig(tmp, dpi=110))
-    return report
+    return report, columns
+
+
+def _campaign_figures(report: dict, columns: tuple, drawn: list) -> dict:
+    """The campaign figures' bytes (`rovlab.studies.montecarlo.campaign_figures`)."""
+    from rovlab.studies.montecarlo import campaign_figures
+
+    return {f"{name}.png": _png(fig) for name, fig in campaign_figures(report, None, drawn, columns=columns).items()}
 
 
 def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, scheduler: str | None = None,
@@ -812,7 +861,8 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
         Work per dask task (see the module notes on batching); 0 runs one case per task.
     progress : callable, optional
         ``progress(done, total)``, called once before any case runs (``done`` = cases already on
-        disk) and after each case is written.  An exception it raises stops the sweep (the cases
+        disk) and after each case is written (a task's cases are written together, then counted
+        one by one).  An exception it raises stops the sweep (the cases
         written so far stay; a rerun resumes).
     overwrite : bool, default False
         Start the sweep again in a folder that holds another sweep, another command's result or
@@ -887,39 +937,73 @@ def _run_in(folder: SweepFolder, spec, out: Path, scheduler, workers, batch_seco
     """`run_sweep` in a prepared folder: the pending cases on the cluster, then the summary."""
     cases = spec.cases()
     total = len(cases)
-    pending = [c for c in cases if _read_record(out / "cases" / f"{c.case_id}.json", c.case_id) is None]
+    by_id = {c.case_id: c for c in cases}
+    # what the summary needs is kept as each case is written (or read, for a resumed case): its
+    # summary row, and for a campaign's report its record
+    rows: dict = {}
+    records: dict = {}
+    keep = spec.mode == "monte_carlo"
+
+    def take(case: Case, rec: dict) -> None:
+        rows[case.case_id] = summary_row(spec, case, rec)
+        if keep:
+            records[case.case_id] = rec
+
+    pending = []
+    for c in cases:
+        rec = _read_record(out / "cases" / f"{c.case_id}.json", c.case_id)
+        if rec is None:
+            pending.append(c)
+        else:
+            take(c, rec)
     n_skipped = total - len(pending)
     done = n_skipped
     _log.info("sweep %s: %d cases, %d already in %s", spec.source, total, n_skipped, out)
     if progress is not None:
         progress(done, total)
+    indent = 2 if total <= LARGE_SUMMARY else None
 
-    written: set[str] = set()
-
-    def write(rec: dict) -> None:
+    def write(recs: list[dict]) -> None:
+        """A task's records: their case files written at once (`rovlab._io.atomic_write_many`:
+        each atomic, one flush to the disk for all), then counted."""
         nonlocal done
-        if rec["case_id"] in written:  # a batch dask ran twice: the first answer stands
+        new = {}
+        for rec in recs:
+            if rec["case_id"] not in rows:  # a batch dask ran twice: the first answer stands
+                new.setdefault(rec["case_id"], rec)
+        if not new:
             return
-        written.add(rec["case_id"])
-        atomic_write_json(out / "cases" / f"{rec['case_id']}.json", rec)
-        done += 1
-        folder.update()  # throttled: the manifest catches up every few seconds
-        if progress is not None:
-            progress(done, total)
+        # the records are plain JSON by construction (`run_case`): no checking walk
+        files = {f"cases/{i}.json": json_text(r, indent, plain=True) for i, r in new.items()}
+        try:
+            written, fault = atomic_write_many(out, files), None
+        except OSError as exc:
+            # a disk that fills keeps the cases that fitted: they are listed, then the fault goes up
+            written, fault = getattr(exc, "written", {}), exc
+        folder.add(written)
+        for i, rec in new.items():
+            if f"cases/{i}.json" in written:
+                take(by_id[i], rec)
+                done += 1
+                if progress is not None and fault is None:
+                    progress(done, total)
+        if fault is not None:
+            raise fault
 
-    if pending and scheduler == IN_PROCESS:
-        _run_here(spec, pending, write)
-    elif pending:
+    if pending and scheduler != IN_PROCESS:
         with _dask_client(scheduler, workers) as client:
             _run_on_cluster(client, spec, pending, write, float(batch_seconds), out)
-    return _write_summary(spec, out, cases, n_skipped)
+            # the cluster's workers draw the figures while this process writes the tables
+            return _write_summary(spec, out, cases, n_skipped, rows, records, client)
+    if pending:
+        _run_here(spec, pending, write)
+    return _write_summary(spec, out, cases, n_skipped, rows, records)
 
 
-def _run_here(spec, pending: list[Case], write: Callable[[dict], None]) -> None:
+def _run_here(spec, pending: list[Case], write: Callable[[list], None]) -> None:
     """The ``scheduler="in-process"`` run: the tasks a cluster would get, here, one after the
     other (a batched law's cases as batches of up to `MAX_BATCH`, the others one by one), each
     record written as its task ends, so an interrupted run resumes the same way."""
     size = MAX_BATCH if _batchable(spec, pending) else 1
     for i in range(0, len(pending), size):
-        for rec in run_batch(spec, pending[i:i + size])["records"]:
-            write(rec)
+        write(run_batch(spec, pending[i:i + size])["records"])

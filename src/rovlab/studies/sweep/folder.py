@@ -264,15 +264,31 @@ class SweepFolder:
             lock.close()
 
     # ------------------------------------------------------------------------------ running
+    def add(self, records: dict) -> None:
+        """Files the sweep just wrote, with their `rovlab._io.FileRecord` (from
+        `rovlab._io.atomic_write_many`): listed in the next manifest without reading them back."""
+        self.records.update({r: rec for r, rec in records.items() if r in self.writes})
+        self.update()
+
     def update(self, force: bool = False, state: str = "running") -> None:
-        """Add the files the sweep wrote since the last update to the manifest (at most every
-        `MANIFEST_INTERVAL` seconds unless ``force``)."""
+        """Write the manifest of the files the sweep wrote (at most every `MANIFEST_INTERVAL`
+        seconds unless ``force``).
+
+        Between forced updates the manifest lists what `add` was given (the engine's case
+        files: the folder is not scanned again, a scan of 10,000 files every few seconds cost
+        more than writing them); a forced one (prepare, finish, stop) scans the folder for every
+        file of the sweep's that was written or rewritten since it was listed."""
         from rovlab._io import hash_files, write_manifest
 
         if not self.prepared:
             return
         now = time.monotonic()
         if not force and now - self._last < max(MANIFEST_INTERVAL, 20 * self._cost):
+            return
+        if not force:
+            write_manifest(self.path, "sweep", self.records, ["cases"], state=state)
+            self._cost = time.monotonic() - now
+            self._last = time.monotonic()
             return
         try:
             names = [f"cases/{e.name}" for e in os.scandir(self.path / "cases")]
