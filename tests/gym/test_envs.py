@@ -211,8 +211,39 @@ def test_leaving_the_radius_terminates_with_the_rest_of_the_episode_as_penalty()
 def test_a_diverging_vehicle_terminates_with_finite_observations():
     env = StationKeepingEnv()
     env.reset(seed=0)
-    obs, r, te, tr, info = env.step(np.full(4, np.nan))
-    assert te and np.isfinite(obs).all() and np.isfinite(r) and env.observation_space.contains(obs)
+    c = env.core
+    x = c.X.copy()
+    x[0, 0] = 1e4  # 10 km/s of surge: beyond every physical bound of rovlab.sim.simulate.BOUNDS
+    c.plant.reset(x, np.ones(1, bool))
+    obs, r, te, tr, info = env.step(np.zeros(4))
+    assert te and c.plant.diverged[0]
+    assert np.isfinite(obs).all() and np.isfinite(r) and env.observation_space.contains(obs)
+
+
+def test_a_non_finite_action_is_refused_naming_the_environment():
+    env = StationKeepingEnv()
+    env.reset(seed=0)
+    with pytest.raises(InputError, match=r"the action is not finite: \[nan, 0.0, 0.0, 0.0\]"):
+        env.step(np.array([np.nan, 0.0, 0.0, 0.0]))
+    envs = StationKeepingVectorEnv(3, episode_seconds=0.1)  # 2 steps
+    envs.reset(seed=0)
+    a = np.zeros((3, 4))
+    a[1, 2] = np.inf
+    with pytest.raises(InputError, match="action of environment 1 is not finite"):
+        envs.step(a)
+    envs.step(np.zeros((3, 4)))
+    envs.step(np.zeros((3, 4)))  # every episode ends: the next step resets them and ignores the actions
+    obs, r, te, tr, info = envs.step(np.full((3, 4), np.nan))
+    assert (r == 0).all() and (info["time"] == 0).all() and np.isfinite(obs).all()
+
+
+def test_tracking_parameters_are_refused_by_station_keeping():
+    with pytest.raises(InputError, match="radius: a parameter of the tracking task"):
+        StationKeepingEnv(radius=3.0)
+    with pytest.raises(InputError, match="speed, speed_fraction: parameters of the tracking task"):
+        StationKeepingVectorEnv(2, speed=0.2, speed_fraction=0.3)
+    with pytest.raises(InputError, match="unknown parameter.*radiu"):
+        TrackingEnv(radiu=3.0)
 
 
 def test_observation_layout_and_reference():
@@ -306,6 +337,7 @@ def test_tether_drift_ramps_per_episode_as_a_scenario_ramps(rov):
     ({"episode_seconds": 1.01}, "episode_seconds = 1.01"),
     ({"max_distance": 0}, "max_distance = 0"),
     ({"max_tilt": 2.0}, "max_tilt = 2.0"),
+    ({"max_tilt": np.float64(2.0)}, r"max_tilt = 2.0 rad"),  # the value, not np.float64(2.0)
     ({"setpoint_range": (1, 1)}, "setpoint_range"),
     ({"tether": "yes"}, "tether = 'yes'"),
     ({"reward_weights": {"pos": 1.0}}, r"reward_weights\['pos'\]"),

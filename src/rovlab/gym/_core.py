@@ -75,10 +75,11 @@ def _limit_at(table: np.ndarray, relative: float) -> float:
 
 
 def _number(name, v, *, low=None, strict=False, where="rovlab.gym"):
+    shown = v.item() if isinstance(v, np.generic) else v  # 2.0, not np.float64(2.0), in a message
     if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not np.isfinite(v):
-        raise InputError(f"{where}: {name} = {v!r}: needs a finite number")
+        raise InputError(f"{where}: {name} = {shown!r}: needs a finite number")
     if low is not None and (v <= low if strict else v < low):
-        raise InputError(f"{where}: {name} = {v!r}: must be {'>' if strict else '>='} {low:g}")
+        raise InputError(f"{where}: {name} = {shown!r}: must be {'>' if strict else '>='} {low:g}")
     return float(v)
 
 
@@ -136,7 +137,7 @@ class Core:
         self.max_distance = _number("max_distance", max_distance, low=0.0, strict=True, where=where)
         self.max_tilt = _number("max_tilt", max_tilt, low=0.0, strict=True, where=where)
         if self.max_tilt > BOUNDS[9]:
-            raise InputError(f"{where}: max_tilt = {max_tilt!r} rad: at most {BOUNDS[9]:.4g} rad (85 deg; ZYX Euler "
+            raise InputError(f"{where}: max_tilt = {self.max_tilt!r} rad: at most {BOUNDS[9]:.4g} rad (85 deg; ZYX Euler "
                              "angles are singular at 90 deg)")
         self.heading_range = _number("start_heading_range", start_heading_range, low=0.0, where=where)
         sr = np.asarray(setpoint_range, float) if isinstance(setpoint_range, (list, tuple, np.ndarray)) else None
@@ -374,9 +375,14 @@ class Core:
         self.plant.set_disturbances(idx, current=self.current[idx], boat_drift=boat)
 
     # ------------------------------------------------------------------ stepping
-    def commands(self, actions):
-        """(plant commands, thrust demands (N, n) after saturation) of the actions."""
-        A = np.asarray(actions, dtype=float)
+    def commands(self, actions, ignore=None):
+        """(plant commands, thrust demands (N, n) after saturation) of the actions; those of the
+        environments ``ignore`` (starting anew) are not applied (zero).  A non-finite action is
+        refused, naming the environment: clipped, NaN would pass as a saturated thrust."""
+        try:
+            A = np.asarray(actions, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"{self.where}: action {actions!r}: needs numbers ({self._action_words()})") from None
         m = self.action_low.size
         if A.shape != (self.N, m):
             if A.size == self.N * m:
@@ -384,6 +390,15 @@ class Core:
             else:
                 raise InputError(f"{self.where}: action of shape {np.shape(actions)}; needs "
                                  f"{(m,) if self.N == 1 else (self.N, m)} ({self._action_words()})")
+        if ignore is not None and len(ignore):
+            A = A.copy()
+            A[ignore] = 0.0
+        bad = np.flatnonzero(~np.isfinite(A).all(axis=1))
+        if bad.size:
+            i = int(bad[0])
+            env = "" if self.N == 1 else f" of environment {i}" + (f" (and {bad.size - 1} more)" if bad.size > 1 else "")
+            raise InputError(f"{self.where}: the action{env} is not finite: {A[i].tolist()}; a policy must give "
+                             f"finite {self._action_words()}")
         if self.action == "thrust":
             return A, np.minimum(np.maximum(A, self.fmin), self.fmax)
         tau = np.zeros((self.N, 6))
@@ -405,7 +420,7 @@ class Core:
         ``reset_idx``: environments that start a new episode instead (next-step autoreset):
         their actions are integrated and thrown away, they get their first state, reward 0 and
         neither flag."""
-        cmd, demand = self.commands(actions)
+        cmd, demand = self.commands(actions, reset_idx)
         if self.tether:
             with np.errstate(divide="ignore", invalid="ignore"):
                 ramp = np.where(self.drift_time > 0, np.clip(self.t / self.drift_time, 0.0, 1.0), 1.0)

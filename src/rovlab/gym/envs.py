@@ -42,6 +42,26 @@ def _check_options(options, where, allowed=()):
     return options
 
 
+#: the parameters only the tracking task takes
+_TRACKING_ONLY = ("radius", "speed", "speed_fraction")
+
+
+def _check_task(task: str, given: dict, where: str) -> None:
+    """Refuse a keyword the environment does not take, instead of ignoring it (a station-keeping
+    environment given a tracking radius) or failing deep inside with a TypeError."""
+    if not given:
+        return
+    tracking = sorted(k for k in given if k in _TRACKING_ONLY)
+    if tracking and task != "tracking":
+        raise InputError(f"{where}: {', '.join(tracking)}: {'a parameter' if len(tracking) == 1 else 'parameters'} "
+                         "of the tracking task (rovlab/Tracking-v0); "
+                         f"this {task.replace('_', ' ')} environment does not move its set point")
+    unknown = sorted(k for k in given if k not in _TRACKING_ONLY)
+    if unknown:
+        raise InputError(f"{where}: unknown parameter(s) {', '.join(unknown)}; see docs/gym.md for the environments' "
+                         "parameters")
+
+
 def _no_render(render_mode, where):
     if render_mode is not None:
         raise InputError(f"{where}: render_mode = {render_mode!r}; the rovlab environments do not render "
@@ -62,6 +82,8 @@ class _SingleEnv(gymnasium.Env):
                  render_mode=None, **task):
         where = type(self).__name__
         _no_render(render_mode, where)
+        _check_task(self._task, task if self._task != "tracking" else {k: v for k, v in task.items()
+                                                                           if k not in _TRACKING_ONLY}, where)
         self._core = Core(1, self._task, vehicle=vehicle, action=action, control_dt=control_dt, substeps=substeps,
                           episode_seconds=episode_seconds, setpoint_range=setpoint_range,
                           start_heading_range=start_heading_range, max_distance=max_distance, max_tilt=max_tilt,
@@ -174,6 +196,8 @@ class _VectorEnv(VectorEnv):
                  render_mode=None, **task):
         where = type(self).__name__
         _no_render(render_mode, where)
+        _check_task(self._task, task if self._task != "tracking" else {k: v for k, v in task.items()
+                                                                           if k not in _TRACKING_ONLY}, where)
         try:
             mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
         except ValueError:

@@ -96,9 +96,13 @@ def batch_params(params: list, lanes: int) -> BatchParams:
     n = params[0].T.shape[1]
     for k, p in enumerate(params):
         if p.model != model or p.T.shape[1] != n:
-            raise InputError(f"batch: vehicle {k} has {p.T.shape[1]} thrusters with thruster model code {p.model}, "
-                             f"vehicle 0 {n} with code {model}: a batch shares the thruster model and the number "
-                             "of thrusters (they set the state); run such vehicles in separate batches")
+            from rovlab.model.thrusters import MODEL_CODES
+
+            name = {code: m for m, code in MODEL_CODES.items()}
+            raise InputError(f"batch: vehicle {k} has {p.T.shape[1]} thrusters of thruster model "
+                             f"{name.get(int(p.model), p.model)!r}, vehicle 0 {n} of {name.get(int(model), model)!r}: "
+                             "a batch shares the thruster model and the number of thrusters (they set the state); "
+                             "run such vehicles in separate batches")
     C = -(-B // lanes)
     idx = np.minimum(np.arange(C * lanes), B - 1)
     out = {}
