@@ -228,6 +228,38 @@ def test_lanes_wider_than_the_batch_are_not_allocated():
     assert br.dataset.attrs["lanes"] == 8
 
 
+def test_vehicles_as_an_array_or_a_generator_and_a_grid_equal_up_to_rounding():
+    rng = np.random.default_rng(3)
+    base = Vehicle.from_file()
+    vs = [base] + [_variant(base, rng, k) for k in range(2)]
+    pd = design_controller(base, "pd").controller
+    sc = Scenario(duration=0.3, controller_dt=0.05, current=(0.1, 0.0, 0.0))
+    ref = simulate_batch(vs, pd, sc)
+    for given in (np.array(vs, dtype=object), (v for v in vs), tuple(vs)):
+        np.testing.assert_array_equal(simulate_batch(given, pd, sc).dataset["state"].values, ref.dataset["state"].values)
+    # 0.1 + 0.2 s is the grid of 0.3 s (6 samples), not another one
+    odd = Scenario(duration=0.1 + 0.2, controller_dt=0.05, current=(0.1, 0.0, 0.0))
+    assert odd.duration != sc.duration
+    br = simulate_batch(vs, pd, [sc, odd, sc])
+    _assert_same(simulate(vs[1], pd, odd), br.result(1), 1e-12)
+    for bad, name in (("rrc_rov2", "str"), ([base, 3], "int"), ({"a": base}, "dict")):
+        with pytest.raises(InputError, match=f"vehicle [01] is of type {name}, not a rovlab Vehicle"):
+            simulate_batch(bad, pd, sc)
+
+
+@pytest.mark.parametrize("name", ["pd", "mpc-velocity"])
+def test_a_lane_records_the_provenance_its_single_run_records(name):
+    """Generalised forces (pd: the allocation 'clip') or thrust (the velocity MPC): the batch's
+    record of a vehicle has every provenance key of `simulate`'s, with its values."""
+    v = Vehicle.from_file()
+    sc = Scenario(duration=0.5, current=(0.3, 0.0, 0.0))
+    c = design_controller(v, name, dt=sc.controller_dt).controller
+    single = simulate(v, c, sc).provenance
+    lane = simulate_batch([v, v], c, sc).result(1).provenance
+    assert set(lane) - set(single) == {"batched"}
+    assert {k: lane[k] for k in single} == single
+
+
 def test_refuses_what_it_cannot_batch():
     v = Vehicle.from_file()
     sc = Scenario(duration=1.0)

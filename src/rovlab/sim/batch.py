@@ -32,7 +32,9 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Callable
 
@@ -207,11 +209,24 @@ def batch_size(n_vehicles: int, n_states: int, n_thrusters: int, scenario: Scena
     return BatchSize(n_vehicles, rows, signals, 2 * 8 * n_vehicles * rows * signals)
 
 
-def _as_list(x, B, what):
+def _listed(x):
+    """``x`` as a list when it gives one entry per vehicle (a list, tuple, numpy array,
+    generator or any other iterable that is not a string or a mapping), else None (one object
+    for every vehicle).  A generator is consumed once, here."""
     if isinstance(x, (list, tuple)):
+        return list(x)
+    if isinstance(x, np.ndarray):
+        return list(x.ravel()) if x.ndim <= 1 else None
+    if isinstance(x, (str, bytes, Mapping)) or not isinstance(x, Iterable):
+        return None
+    return list(x)
+
+
+def _as_list(x, B, what):
+    if isinstance(x, list):
         if len(x) != B:
             raise InputError(f"simulate_batch: {len(x)} {what} for {B} vehicles (give one, or one per vehicle)")
-        return list(x)
+        return x
     return [x] * B
 
 
@@ -241,8 +256,12 @@ def _check_batch(vehicles, controllers, scenarios):
     for k, sc in enumerate(scenarios):
         if not isinstance(sc, Scenario):
             raise InputError(f"simulate_batch: scenario {k} is a {type(sc).__name__}, not a Scenario")
+        # one grid: the same steps and samples, and the same step lengths up to rounding (a
+        # duration of 0.1 + 0.2 s is the grid of 0.3 s; the batch integrates scenario 0's steps)
         for f in ("dt", "controller_dt", "duration"):
-            if getattr(sc, f) != getattr(sc0, f):
+            same = math.isclose(getattr(sc, f), getattr(sc0, f), rel_tol=1e-12, abs_tol=0.0) \
+                and (sc.n_samples, sc.substeps) == (sc0.n_samples, sc0.substeps)
+            if not same:
                 raise InputError(f"simulate_batch: scenario {k} has {f} = {getattr(sc, f)!r}, scenario 0 "
                                  f"{getattr(sc0, f)!r}: a batch shares its time grid (dt, controller_dt, duration)")
         if sc.tether and sc.tether_model == "solver":
@@ -332,20 +351,18 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
         cannot take on one of the vehicles (`rovlab.sim.simulate.check_step`, naming it).
     """
     from rovlab._validate import check_memory
+    from rovlab.model.vehicle import Vehicle
 
-    if isinstance(vehicles, (list, tuple)):
-        B = len(vehicles)
-    elif isinstance(controllers, (list, tuple)):
-        B = len(controllers)
-    elif isinstance(scenarios, (list, tuple)):
-        B = len(scenarios)
-    else:
-        B = 1
+    given = {what: (x, _listed(x)) for what, x in (("vehicles", vehicles), ("controllers", controllers),
+                                                   ("scenarios", scenarios))}
+    B = next((len(xs) for _, xs in given.values() if xs is not None), 1)
     if B < 1:
         raise InputError("simulate_batch: no vehicles")
-    vehicles = _as_list(vehicles, B, "vehicles")
-    controllers = _as_list(controllers, B, "controllers")
-    scenarios = _as_list(scenarios, B, "scenarios")
+    vehicles, controllers, scenarios = (_as_list(x if xs is None else xs, B, what) for what, (x, xs) in given.items())
+    wrong = next((k for k, v in enumerate(vehicles) if not isinstance(v, Vehicle)), None)
+    if wrong is not None:
+        raise InputError(f"simulate_batch: vehicle {wrong} is of type {type(vehicles[wrong]).__name__}, not a rovlab "
+                         "Vehicle (give one, or one per vehicle: a list, tuple, array or generator)")
     k_rec = _record_every(record_every)
     if allocation not in (None, "clip"):
         raise InputError(f"simulate_batch: allocation = {allocation!r}; give None (each vehicle's own) or 'clip'")
@@ -465,7 +482,7 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
             progress((a + m) / ns)
     return _assemble(vehicles, controllers, scenarios, rec, rec_samples, _unlane(XR, B), _unlane(CMDR, B),
                      _unlane(UCR, B), _unlane(REFR, B), _unlane(DISR, B), NSAT.reshape(-1)[:B], FIRST.reshape(-1)[:B],
-                     STATUS.reshape(-1)[:B], L, tau_lane, k_rec)
+                     STATUS.reshape(-1)[:B], L, tau_lane, k_rec, allocators=allocators)
 
 
 def _scenario_table(sc: Scenario, x0: np.ndarray) -> np.ndarray:
@@ -500,9 +517,11 @@ def _signal_name(vehicle, code: int) -> str:
 
 
 def _assemble(vehicles, controllers, scenarios, rec, rec_samples, X, CMDs, UCs, REFs, DISs, nsat, first, status,
-              L, tau_lane, k_rec, infeasible=None, limited=None) -> "BatchResult":
+              L, tau_lane, k_rec, infeasible=None, limited=None, allocators=None) -> "BatchResult":
     """The BatchResult of the records (vehicle-major: X (B, recorded steps, nx), the others
-    (B, recorded samples, k); per vehicle the saturated samples, the first, the status)."""
+    (B, recorded samples, k); per vehicle the saturated samples, the first, the status, and
+    the allocation of each lane that commands generalised forces (``allocators``, None for a
+    thrust-commanding lane)."""
     import xarray as xr
 
     B = len(vehicles)
@@ -577,6 +596,9 @@ def _assemble(vehicles, controllers, scenarios, rec, rec_samples, X, CMDs, UCs, 
     data["first_saturation_time"] = ("vehicle", np.where(first >= 0, first * sc0.controller_dt, np.nan),
                                      {"units": "s"})
     data["diverged_time"] = ("vehicle", diverged_t, {"units": "s", "long_name": "time of divergence (NaN: none)"})
+    # what `simulate` records as provenance "allocation"
+    data["allocation"] = ("vehicle", np.array(["none (thrust commands)" if a is None else a.method
+                                               for a in (allocators or [None] * B)], dtype=str))
     if limited is not None:
         data["allocation_limited_samples"] = ("vehicle", np.asarray(limited, np.int64), {
             "long_name": "samples whose generalised force the bounded least-squares allocation could not meet"})
@@ -650,7 +672,7 @@ class BatchResult:
         if meta is None:
             # the per-vehicle columns once (an xarray lookup per vehicle costs more than its record)
             meta = {k: ds[k].values for k in ("time", "saturated_samples", "first_saturation_time", "diverged_time",
-                                                "diverged_signal")}
+                                                "diverged_signal", "allocation")}
             object.__setattr__(self, "_meta", meta)
         time = meta["time"]
         nsat = int(meta["saturated_samples"][b])
@@ -672,6 +694,9 @@ class BatchResult:
                 "record_every": int(self.dataset.attrs["record_every"]),
                 "record_interval": float(self.dataset.attrs["record_interval"]),
                 "scenario_json": json.dumps(sc.to_dict(), sort_keys=True)}
+        # the keys `simulate` gives (zero where no lane of the batch could count any)
+        prov["allocation"] = str(meta["allocation"][b])
+        prov["allocation_limited_samples"] = prov["controller_infeasible_steps"] = 0
         if "allocation_limited_samples" in ds:
             n_lim = int(ds["allocation_limited_samples"].values[b])
             prov["allocation_limited_samples"] = n_lim

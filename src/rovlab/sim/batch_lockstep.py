@@ -73,7 +73,8 @@ def run_lockstep(law, vehicles, controllers, scenarios, P, SC, X, tpinv, allocat
         numba.set_num_threads(threads)
     return _assemble(vehicles, controllers, scenarios, rec, rec_samples, out["X"], out["CMD"], out["UC"], out["REF"],
                      out["DIS"], out["NSAT"], out["FIRST"], out["STATUS"].reshape(-1)[:B], L, tau_lane, k_rec,
-                     infeasible=law.infeasible_counts(), limited=out["LIMITED"] if any(tau_lane) else None)
+                     infeasible=law.infeasible_counts(), limited=out["LIMITED"] if any(tau_lane) else None,
+                     allocators=allocators)
 
 
 def _loop(law, vehicles, scenarios, X, P, SC, out, rec, rec_samples, allocators, T, progress):

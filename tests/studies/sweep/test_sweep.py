@@ -377,6 +377,13 @@ BAD_SPECS = [
      "sweep.one_at_a_time", "\\[grid\\] only"),
     ('controller = "pid"\n[grid]\n"scenario.current" = [[0.1, 0, 0]]\n"scenario.current_speed" = [0.1]\n',
      'grid."scenario.current_speed"', "together with scenario.current"),
+    ('controller = "pid"\n[grid]\n"scenario.current.0" = [0.1]\n"scenario.current_speed" = [0.1]\n',
+     'grid."scenario.current_speed"', "together with scenario.current.0 .both set the current's speed"),
+    ('controller = "pid"\nscenario = "current"\n[scenario_overrides]\ntether = true\n[monte_carlo]\nn = 2\n'
+     '"scenario.boat_drift" = {uniform = [0, 1]}\n"scenario.boat_drift.0" = {uniform = [0, 1]}\n',
+     'monte_carlo."scenario.boat_drift.0"', "entry 0 of scenario.boat_drift, which is swept whole"),
+    ('controller = "pid"\n[grid]\n"scenario.eta_ref.0" = [1.0]\n"scenario.eta_ref.00" = [2.0]\n',
+     'grid."scenario.eta_ref.00"', "the entry scenario.eta_ref.0 names again"),
     ('controller = "pid"\n[grid\n', "", "not valid TOML"),
 ]
 

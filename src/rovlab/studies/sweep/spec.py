@@ -494,6 +494,30 @@ def _check_parameter_name(name: str, controller: str, section: str, r: _Reader) 
                                "vehicle.damping.linear.1)") from None
 
 
+def _check_overlaps(names: list, section: str, r: _Reader) -> None:
+    """Refuse two parameters of a case that set the same scenario value (one would silently
+    win): a list field and one of its entries (``scenario.boat_drift`` and
+    ``scenario.boat_drift.0``), one entry spelled twice (``.0`` and ``.00``), or the current's
+    speed set by ``scenario.current_speed`` and by ``scenario.current`` or its entry 0."""
+    whole = {n.partition(".")[2] for n in names if n.startswith("scenario.") and "." not in n.partition(".")[2]}
+    entries: dict = {}
+    for n in names:
+        field_name, dot, index = n.partition(".")[2].partition(".")
+        if not n.startswith("scenario.") or not dot:
+            continue
+        if field_name in whole:
+            raise r.error(_key(section, n), f"sets entry {int(index)} of scenario.{field_name}, which is swept "
+                                             f"whole as well; sweep the list or its entries, not both")
+        other = entries.setdefault((field_name, int(index)), n)
+        if other != n:
+            raise r.error(_key(section, n), f"is the entry {other} names again; give it once")
+    if f"scenario.{CURRENT_SPEED}" in names:
+        for other in ("scenario.current", *(n for (f, i), n in entries.items() if (f, i) == ("current", 0))):
+            if other in names:
+                raise r.error(_key(section, f"scenario.{CURRENT_SPEED}"),
+                              f"cannot be swept together with {other} (both set the current's speed)")
+
+
 def vehicle_field(vehicle, path: str):
     """The value of the vehicle file's field at the dotted ``path`` (the spelling of
     `rovlab.vehicles.spec.with_fields`: a key per table, an index or a thruster's name per list
@@ -944,10 +968,8 @@ def load_sweep_spec(path: str | Path) -> SweepSpec:
         mode = "monte_carlo"
 
     names = list(grid or dists)
-    if "scenario.current" in names and f"scenario.{CURRENT_SPEED}" in names:
-        section = "grid" if has_grid else "monte_carlo"
-        raise r.error(_key(section, f"scenario.{CURRENT_SPEED}"),
-                      "cannot be swept together with scenario.current (it sets the current's speed)")
+    if mode != "one_at_a_time":  # one at a time, no case sets two of them
+        _check_overlaps(names, "grid" if has_grid else "monte_carlo", r)
 
     fixed = raw.get("controller_params", {})
     if not isinstance(fixed, dict):
