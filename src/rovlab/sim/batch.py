@@ -389,28 +389,44 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
     tau_lane = [c.output_kind == "tau_c" for c in controllers]
     nuc = max(6 if t else n for t in tau_lane)
     params, tpinv, mems, cpars, codes, allocators = [], [], [], [], [], []
+    # what a lane needs of its vehicle, controller and scenario, built once per object: a large
+    # batch often repeats them (a few readings, one scenario; a vector environment one vehicle)
+    lane_params, lane_alloc, lane_law, reset = {}, {}, {}, set()
+    no_thrust = np.zeros((n, 6))
     for k, (v, c, sc) in enumerate(zip(vehicles, controllers, scenarios)):
-        params.append(v.params if sc.tether else v.params._replace(tether_on=0))
+        key = (id(v), bool(sc.tether))
+        if key not in lane_params:
+            lane_params[key] = v.params if sc.tether else v.params._replace(tether_on=0)
+        params.append(lane_params[key])
         allocators.append(None)
         if tau_lane[k]:
-            alloc = clip_allocator(v) if allocation == "clip" else v.allocator
-            # the numpy-batched loop runs in Python: there each lane's QP is solved as `simulate` does
-            allocators[k] = alloc
-            if alloc.method == "qp" and law is None:
-                raise InputError(f"simulate_batch: vehicle {k} ({v.name}) allocates by bounded least squares "
-                                 "(its file's [allocation] method 'qp', solved by daqp in Python); a batch runs "
-                                 "the pseudo-inverse and saturation: pass allocation='clip' (rovlab.sim.batch."
-                                 "clip_allocator is the same allocation for a single run)")
-            tpinv.append(np.asarray(alloc.pseudo_inverse, float))
+            if id(v) not in lane_alloc:
+                alloc = clip_allocator(v) if allocation == "clip" else v.allocator
+                # the numpy-batched loop runs in Python: there each lane's QP is solved as `simulate` does
+                if alloc.method == "qp" and law is None:
+                    raise InputError(f"simulate_batch: vehicle {k} ({v.name}) allocates by bounded least squares "
+                                     "(its file's [allocation] method 'qp', solved by daqp in Python); a batch runs "
+                                     "the pseudo-inverse and saturation: pass allocation='clip' (rovlab.sim.batch."
+                                     "clip_allocator is the same allocation for a single run)")
+                lane_alloc[id(v)] = (alloc, np.asarray(alloc.pseudo_inverse, float))
+            allocators[k], T_pinv = lane_alloc[id(v)]
+            tpinv.append(T_pinv)
         else:
-            tpinv.append(np.zeros((n, 6)))
-        c.reset()
+            tpinv.append(no_thrust)
+        if id(c) not in reset:
+            c.reset()
+            reset.add(id(c))
         if law is not None:
             continue
-        cd, mem, cpar = kernel_of(c)
-        mem, cpar = np.array(mem, float), np.ascontiguousarray(cpar, dtype=float)
-        _check_kernel(c, int(cd), mem, cpar, v, 6 if tau_lane[k] else n)
-        codes.append(int(cd))
+        key = (id(c), id(v), tau_lane[k])
+        if key not in lane_law:
+            cd, mem, cpar = kernel_of(c)
+            mem, cpar = np.array(mem, float), np.ascontiguousarray(cpar, dtype=float)
+            _check_kernel(c, int(cd), mem, cpar, v, 6 if tau_lane[k] else n)
+            lane_law[key] = (int(cd), mem, cpar)
+        # shared read-only here: `lanes_of` copies each lane's memory into the batch's arrays
+        cd, mem, cpar = lane_law[key]
+        codes.append(cd)
         mems.append(mem)
         cpars.append(cpar)
     if len({m.size for m in mems}) > 1 or len({p.size for p in cpars}) > 1:
@@ -429,9 +445,13 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
         a = np.stack([rows[i] for i in idx])                            # (C L, ...)
         return np.ascontiguousarray(np.moveaxis(a.reshape((C, L) + a.shape[1:]), 1, -1))
 
-    X0s = [sc.initial_state(nx) for sc in scenarios]
-    X = lanes_of(X0s)
-    SC = lanes_of([_scenario_table(sc, x0) for sc, x0 in zip(scenarios, X0s)])
+    tables: dict = {}
+    for sc in scenarios:
+        if id(sc) not in tables:
+            x0 = sc.initial_state(nx)
+            tables[id(sc)] = (x0, _scenario_table(sc, x0))
+    X = lanes_of([tables[id(sc)][0] for sc in scenarios])
+    SC = lanes_of([tables[id(sc)][1] for sc in scenarios])
     if law is not None:
         from rovlab.sim.batch_lockstep import run_lockstep
 
@@ -541,6 +561,11 @@ def _assemble(vehicles, controllers, scenarios, rec, rec_samples, X, CMDs, UCs, 
     tether_any = any(sc.tether for sc in scenarios)
     W = np.zeros((B, rec.size, 6)) if tether_any else None
     diverged_t = np.full(B, np.nan)
+    # the commands as the thrusters saw them: each vehicle's own limits
+    lim = {id(v): (v.allocation.f_min, v.allocation.f_max) for v in vehicles}
+    np.clip(CMD, np.array([lim[id(v)][0] for v in vehicles])[:, None], np.array([lim[id(v)][1] for v in vehicles])[:, None],
+            out=CMD)
+    lane_params: dict = {}
     for b in range(B):
         v, sc = vehicles[b], scenarios[b]
         if status[b]:
@@ -550,8 +575,10 @@ def _assemble(vehicles, controllers, scenarios, rec, rec_samples, X, CMDs, UCs, 
             # leaves the state there (its last sample: the record keeps at least the start)
             bad = rec > step if sig == CONTROLLER_OUTPUT else rec >= step
             X[b, bad] = np.nan
-        CMD[b] = np.clip(CMD[b], v.allocation.f_min, v.allocation.f_max)
-        p = v.params if sc.tether else v.params._replace(tether_on=0)
+        key = (id(v), bool(sc.tether))
+        p = lane_params.get(key)
+        if p is None:
+            p = lane_params[key] = v.params if sc.tether else v.params._replace(tether_on=0)
         ok = np.isfinite(X[b]).all(axis=1)
         Fb = np.full((rec.size, n), np.nan)
         if ok.any():
