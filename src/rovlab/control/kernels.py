@@ -8,8 +8,8 @@ whose signature holds a dispatcher type, so that design recompiled the whole loo
 every new process.
 
 `controller_batch_step` runs the same laws for a batch of vehicles (`rovlab.sim.batch`): each
-lane's columns go through the scalar law (each lane its own: a batch may mix laws), so a vehicle
-in a batch is controlled bit for bit as it is alone.
+lane goes through the scalar law on its own memory and parameters (each lane its own: a batch
+may mix laws), so a vehicle in a batch is controlled bit for bit as it is alone.
 """
 
 from __future__ import annotations
@@ -155,26 +155,20 @@ def controller_kernel_step(code, t, y, ref, mem, cpar, out):
 @njit(cache=True)
 def controller_batch_step(codes, t, Y, REF, MEM, CPAR, OUT, col):
     """`controller_kernel_step` for every lane, lane b running law ``codes[b]``: Y, REF (12, L),
-    MEM (nm, L), CPAR (np, L), OUT (nu, L); ``col`` is scratch of at least 24 + nm + np + nu
+    OUT (nu, L); MEM (L, nm) and CPAR (L, np) lane by lane, so that each lane's law works on its
+    own memory and parameters in place (an H-infinity law has 681 parameters: copying them into
+    a scratch column every step cost more than the law); ``col`` is scratch of at least 24 + nu
     floats."""
     L = Y.shape[1]
-    nm, npar, nu = MEM.shape[0], CPAR.shape[0], OUT.shape[0]
+    nu = OUT.shape[0]
     y = col[0:12]
     r = col[12:24]
-    m = col[24:24 + nm]
-    p = col[24 + nm:24 + nm + npar]
-    o = col[24 + nm + npar:24 + nm + npar + nu]
+    o = col[24:24 + nu]
     for b in range(L):
         for i in range(12):
             y[i] = Y[i, b]
             r[i] = REF[i, b]
-        for i in range(nm):
-            m[i] = MEM[i, b]
-        for i in range(npar):
-            p[i] = CPAR[i, b]
-        controller_kernel_step(codes[b], t, y, r, m, p, o)
-        for i in range(nm):
-            MEM[i, b] = m[i]
+        controller_kernel_step(codes[b], t, y, r, MEM[b], CPAR[b], o)
         for i in range(nu):
             OUT[i, b] = o[i]
 

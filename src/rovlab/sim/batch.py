@@ -147,7 +147,7 @@ def _run_block(X, P, SC, CODES, MEM, CPAR, TPINV, TAU, NOISE, s0, m, nsub, h, cd
         D = np.empty((D_SIZE, L))
         UC = np.empty((nuc, L))
         CMD = np.empty((n, L))
-        col = np.empty(24 + MEM.shape[1] + CPAR.shape[1] + nuc)
+        col = np.empty(24 + nuc)
         mem, cpar, sc = MEM[c], CPAR[c], SC[c]
         j, q = j0, q0
         for s in range(m):
@@ -457,7 +457,9 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
 
         return run_lockstep(law, vehicles, controllers, scenarios, P, SC, X, tpinv, allocators, nuc, k_rec, L,
                             progress)
-    MEM, CPAR = lanes_of(mems), lanes_of(cpars)
+    # a lane's memory and parameters contiguous (C, L, k): its law reads them in place
+    MEM = np.ascontiguousarray(np.stack([mems[i] for i in idx]).reshape(C, L, -1))
+    CPAR = np.ascontiguousarray(np.stack([cpars[i] for i in idx]).reshape(C, L, -1))
     CODES = np.ascontiguousarray(np.array([codes[i] for i in idx], np.int64).reshape(C, L))
     TPINV = lanes_of(tpinv)
     TAU = np.ascontiguousarray(np.array([tau_lane[i] for i in idx]).reshape(C, L))
