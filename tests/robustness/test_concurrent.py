@@ -18,7 +18,7 @@ import textwrap
 import pytest
 
 from _registry import OUT_COMMANDS, by_name, expand
-from conftest import ENV, finish, placeholders, siblings, spawn, spawn_script, wait_for
+from _processes import ENV, finish, placeholders, siblings, spawn, spawn_script, wait_for
 
 from rovlab._io import atomic_directory, lock_path, read_manifest, survey_output
 

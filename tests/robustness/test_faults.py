@@ -15,7 +15,7 @@ import os
 import pytest
 
 from _registry import OUT_COMMANDS, write_spec
-from conftest import fill, placeholders, remount_read_only, siblings
+from _processes import fill, placeholders, remount_read_only, siblings
 
 from rovlab._io import atomic_directory, read_manifest, survey_output
 

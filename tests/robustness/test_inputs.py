@@ -5,7 +5,6 @@ property that makes them so."""
 
 from __future__ import annotations
 
-import json
 import re
 import textwrap
 

@@ -11,7 +11,7 @@ import os
 import pytest
 
 from _registry import OUT_COMMANDS, by_name, write_spec
-from conftest import dead_pid, placeholders, siblings
+from _processes import dead_pid, placeholders, siblings
 
 from rovlab._io import OUTPUT_MARKER, atomic_directory, read_manifest, survey_output
 

@@ -17,7 +17,7 @@ import time
 import pytest
 
 from _registry import write_spec
-from conftest import ENV, finish, siblings, spawn, spawn_script, wait_for
+from _processes import ENV, finish, siblings, spawn, spawn_script, wait_for
 
 from rovlab._io import read_manifest, survey_output
 
