@@ -120,3 +120,17 @@ def test_unusable_output_paths(tmp_path, capsys, monkeypatch, out):
     assert main(["simulate", "--duration", "1", "--out", out]) == 2
     err = capsys.readouterr().err
     assert "output folder" in err and "Traceback" not in err
+
+
+def test_linearize_names_undamped_and_unstable_poles_instead_of_a_zero_rate():
+    from rovlab.cli.model import pole_summary
+
+    # a decaying pole, an undamped pair (a restoring moment with no linear damping), an
+    # integrator and an unstable pole
+    A = np.zeros((5, 5))
+    A[0, 0] = -0.5
+    A[1, 2], A[2, 1] = 2.0, -2.0
+    A[4, 4] = 0.25
+    assert pole_summary(A) == ("poles: slowest decaying pole 0.5 rad/s; 2 undamped at +-2 rad/s (no linear "
+                               "damping there); 1 unstable (largest real part 0.25 rad/s); 1 at the origin")
+    assert pole_summary(-np.eye(2)) == "poles: slowest decaying pole 1 rad/s"

@@ -97,12 +97,34 @@ def _linearize(vehicle, at, nu, cur, inputs, outputs, thruster_states, method, v
             val = linear_vs_nonlinear(v, op=op, duration=duration)
             save_figure(plot_linear_vs_nonlinear(val), tmp, "linear_vs_nonlinear")
             (tmp / "linear_vs_nonlinear.json").write_text(json.dumps(val.to_dict(), indent=2) + "\n")
-    poles = np.linalg.eigvals(lm.A)
     err_console.print(f"{lm.sys.nstates} states, {len(lm.input_names)} inputs ({inputs}, rank "
-                      f"{lm.info['input_rank']}), {len(lm.output_names)} outputs; slowest non-zero pole "
-                      f"{min((abs(p.real) for p in poles if abs(p) > 1e-9), default=float('nan')):.3g} rad/s")
+                      f"{lm.info['input_rank']}), {len(lm.output_names)} outputs; {pole_summary(lm.A)}")
     err_console.print(f"wrote {out}/linear_model.json, linear_model.mat"
                       + (", linear_vs_nonlinear.png" if validate else ""))
+
+
+def pole_summary(A, tol: float = 1e-9) -> str:
+    """The poles of ``A`` in words: the slowest decay rate among the decaying ones, and how many
+    sit at the origin (the pose's integrators), on the imaginary axis (no linear damping at the
+    operating point: a restoring moment oscillates undamped) or to the right of it."""
+    poles = np.linalg.eigvals(np.asarray(A, float))
+    mag = np.abs(poles)
+    origin = mag <= tol
+    undamped = ~origin & (np.abs(poles.real) <= tol * np.maximum(1.0, mag))
+    decaying = ~origin & ~undamped & (poles.real < 0)
+    unstable = ~origin & ~undamped & (poles.real > 0)
+    parts = []
+    if decaying.any():
+        parts.append(f"slowest decaying pole {np.abs(poles.real[decaying]).min():.3g} rad/s")
+    if undamped.any():
+        freqs = sorted({round(float(abs(p.imag)), 3) for p in poles[undamped]})
+        parts.append(f"{int(undamped.sum())} undamped at +-{', +-'.join(f'{f:g}' for f in freqs)} rad/s (no "
+                     "linear damping there)")
+    if unstable.any():
+        parts.append(f"{int(unstable.sum())} unstable (largest real part {poles.real[unstable].max():.3g} rad/s)")
+    if origin.any():
+        parts.append(f"{int(origin.sum())} at the origin")
+    return "poles: " + "; ".join(parts)
 
 
 def _check_blocks(sizes, n: int, what: str):
