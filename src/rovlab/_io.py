@@ -37,6 +37,7 @@ import shutil
 import signal
 import socket
 import stat
+import sys
 import threading
 import uuid
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -281,7 +282,9 @@ def json_text(obj: Any, indent: int | None = 2, *, plain: bool = False) -> str:
         None: a record rovlab built itself, e.g. a sweep's case record): encoded at once, without
         the checking walk that converts numpy values and names a bad value's place (half the time
         of a small record).  Anything the encoder refuses (a numpy value, NaN) still goes
-        through the walk, so the result, or the error, is the same as without ``plain``.
+        through the walk, so the result, or the error, is the same as without ``plain``, for
+        string keys: the encoder writes a None, bool or number key as a string where the walk
+        refuses it.
 
     Raises
     ------
@@ -297,15 +300,44 @@ def json_text(obj: Any, indent: int | None = 2, *, plain: bool = False) -> str:
     return text + "\n"
 
 
-def _flush_to_disk(paths: list[Path]) -> None:
-    """Make the content of the files ``paths`` durable: one ``sync`` of the file systems where
-    the OS has it (one flush for a batch of files instead of one ``fsync`` each: a sweep writes
-    thousands of small case files), else an ``fsync`` per file."""
-    if hasattr(os, "sync"):
-        os.sync()
+def _syncfs(folder: Path) -> bool:
+    """Flush the one file system that holds ``folder`` (Linux ``syncfs(2)``), True if done.
+    Unlike ``sync(2)`` it does not wait for other file systems (a hung network mount elsewhere)."""
+    import ctypes
+
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).syncfs
+    except (OSError, AttributeError):
+        return False
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        return fn(fd) == 0
+    finally:
+        os.close(fd)
+
+
+def _flush_to_disk(folder: Path, paths: list[Path]) -> None:
+    """Make the content of the files ``paths`` in ``folder`` durable: one ``syncfs`` of the
+    folder's file system where the OS has it (one flush for a batch of files instead of one
+    ``fsync`` each: a sweep writes thousands of small case files), else an ``fsync`` per file."""
+    if not paths or (sys.platform.startswith("linux") and _syncfs(folder)):
         return
-    for p in paths:  # pragma: no cover - Windows
+    for p in paths:
         _fsync(p)
+
+
+def _relative_name(rel: str) -> str:
+    """``rel`` as a plain relative file name inside the folder (``a//b`` and ``./a/b`` are
+    ``a/b``); an absolute name, ``..`` or an empty name is refused."""
+    from pathlib import PurePosixPath
+
+    q = PurePosixPath(str(rel).replace("\\", "/"))
+    if q.is_absolute() or not q.parts or ".." in q.parts:
+        raise RovlabError(f"cannot write {rel!r}: a file name inside the folder is needed (relative, no '..')")
+    return q.as_posix()
 
 
 def atomic_write_many(folder: str | os.PathLike[str], files: Mapping[str, str | bytes]) -> dict[str, "FileRecord"]:
@@ -322,7 +354,8 @@ def atomic_write_many(folder: str | os.PathLike[str], files: Mapping[str, str | 
         The folder the names are relative to.
     files : mapping
         ``relative name -> content`` (str is written as UTF-8, byte for byte).  Each name's
-        directory must exist.
+        directory must exist.  Names are normalised (``a//b`` is ``a/b``); two names of one file,
+        an absolute name or ``..`` are refused.
 
     Returns
     -------
@@ -333,60 +366,63 @@ def atomic_write_many(folder: str | os.PathLike[str], files: Mapping[str, str | 
     Raises
     ------
     RovlabError
-        A directory does not exist, or a name is a directory.
+        A bad or repeated name, a directory that does not exist, or a name that is a directory:
+        checked before anything is written.
     OSError
-        As the OS raises it (disk full, read-only).  The files written completely before it are
-        still moved into place (a disk that fills keeps what fitted) and listed in the
-        exception's ``written`` attribute (the mapping this function returns).  In every failure
-        the temporary files not moved into place are removed.
+        As the OS raises it (disk full, read-only).  The files complete before it are moved into
+        place (a disk that fills keeps what fitted) when it happens while writing, and the files
+        in place either way are listed in the exception's ``written`` attribute (the mapping this
+        function returns).  In every failure, Ctrl-C included, the temporary files not moved into
+        place are removed.
     """
     folder = Path(folder)
     staged: list[tuple[str, Path, Path, bytes]] = []
     parents: set[Path] = set()
+    for rel, data in files.items():
+        name = _relative_name(rel)
+        final = folder / name
+        if any(name == s[0] for s in staged):
+            raise RovlabError(f"cannot write {final} twice in one batch ({rel!r} names it again)")
+        if final.parent not in parents:
+            if not final.parent.is_dir():
+                raise RovlabError(f"cannot write {final}: directory {final.parent} does not exist; create it first")
+            parents.add(final.parent)
+        if final.is_dir():
+            raise RovlabError(f"cannot write {final}: a directory of that name exists")
+        staged.append((name, final, _temp_sibling(final), data.encode("utf-8") if isinstance(data, str) else bytes(data)))
+    done: dict = {}
 
-    def commit(complete: list) -> dict:
+    def commit(complete: list) -> None:
         """Flush the complete temporaries, then move them into place: each final name holds
         its old content or the new one, whole, whenever the power goes."""
-        moved = 0
+        _flush_to_disk(folder, [s[2] for s in complete])
         try:
-            _flush_to_disk([s[2] for s in complete])
-            for rel, final, tmp, _ in complete:
-                try:
-                    os.replace(tmp, final)
-                except IsADirectoryError:
-                    raise RovlabError(f"cannot write {final}: a directory of that name exists") from None
-                moved += 1
+            for name, final, tmp, data in complete:
+                os.replace(tmp, final)
+                done[name] = FileRecord(len(data), hashlib.sha256(data).hexdigest(), _ident(os.lstat(final)))
         finally:
-            for _, _, tmp, _ in complete[moved:]:
-                _remove_quietly(tmp)
-            for parent in {s[1].parent for s in complete[:moved]}:
+            for parent in {s[1].parent for s in complete if s[0] in done}:
                 _fsync(parent)
-        return {rel: FileRecord(len(data), hashlib.sha256(data).hexdigest(), _ident(os.lstat(final)))
-                for rel, final, _, data in complete}
 
+    written = 0
     try:
-        for rel, data in files.items():
-            final = folder / rel
-            if final.parent not in parents:
-                if not final.parent.is_dir():
-                    raise RovlabError(f"cannot write {final}: directory {final.parent} does not exist; create it first")
-                parents.add(final.parent)
-            data = data.encode("utf-8") if isinstance(data, str) else bytes(data)
-            tmp = _temp_sibling(final)
+        for _, _, tmp, data in staged:
             try:
                 with open(tmp, "xb") as fh:
                     fh.write(data)
-            except OSError as exc:
-                _remove_quietly(tmp)
-                exc.written = commit(staged)
-                staged = []
+            except OSError:
+                commit(staged[:written])  # what fitted is kept
                 raise
-            staged.append((rel, final, tmp, data))
-    except BaseException:
-        for _, _, tmp, _ in staged:
-            _remove_quietly(tmp)
+            written += 1
+        commit(staged)
+    except OSError as exc:
+        exc.written = dict(done)
         raise
-    return commit(staged)
+    finally:
+        for name, _, tmp, _ in staged:
+            if name not in done:
+                _remove_quietly(tmp)
+    return done
 
 
 # ====================================================================================== folders

@@ -441,6 +441,47 @@ def test_atomic_write_many_on_a_full_disk_keeps_the_files_that_fitted(tmp_path, 
     assert [(tmp_path / f"c{i}.json").read_text() for i in range(2)] == ["0", "1"]
 
 
+def test_atomic_write_many_interrupted_or_refused_leaves_no_temporary(tmp_path, monkeypatch):
+    import builtins
+    import os
+
+    real_open, real_replace = builtins.open, os.replace
+    calls = []
+
+    def interrupted(path, mode="r", *a, **k):
+        fh = real_open(path, mode, *a, **k)
+        if "x" in mode:
+            calls.append(path)
+            if len(calls) == 2:
+                fh.close()
+                raise KeyboardInterrupt  # after the temporary exists, before it is written
+        return fh
+
+    monkeypatch.setattr(builtins, "open", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        atomic_write_many(tmp_path, {"a.json": "1", "b.json": "2", "c.json": "3"})
+    monkeypatch.setattr(builtins, "open", real_open)
+    assert list(tmp_path.iterdir()) == []
+
+    def refuse_second(src, dst):
+        if str(dst).endswith("b.json"):
+            raise PermissionError(13, "Permission denied", str(dst))
+        return real_replace(src, dst)
+
+    monkeypatch.setattr(os, "replace", refuse_second)
+    with pytest.raises(PermissionError) as info:
+        atomic_write_many(tmp_path, {"a.json": "1", "b.json": "2", "c.json": "3"})
+    monkeypatch.setattr(os, "replace", real_replace)
+    # what was moved into place before the refusal is reported, and nothing else is left
+    assert sorted(info.value.written) == ["a.json"] and sorted(p.name for p in tmp_path.iterdir()) == ["a.json"]
+    for bad, match in (({"/abs.json": "x"}, "relative"), ({"../up.json": "x"}, "relative"),
+                       ({"a.json": "1", "./a.json": "2"}, "twice")):
+        with pytest.raises(RovlabError, match=match):
+            atomic_write_many(tmp_path, bad)
+    (tmp_path / "sub").mkdir()
+    assert list(atomic_write_many(tmp_path, {"sub//d.json": "4"})) == ["sub/d.json"]
+
+
 def test_json_text_plain_is_the_checked_text_or_its_error():
     rec = {"b": [1, 2.5, None, True], "a": {"z": "\u00e9", "y": {}}, "c": 1e-300}
     for indent in (2, None):

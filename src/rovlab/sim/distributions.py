@@ -55,7 +55,7 @@ import numpy as np
 
 from rovlab.errors import InputError, VehicleFileError
 
-__all__ = ["KINDS", "SCENARIO_FIELDS", "Distribution", "Randomization", "distribution", "field_value",
+__all__ = ["KINDS", "SCENARIO_FIELDS", "Distribution", "Randomization", "distribution", "field_value", "field_path",
            "follow_mass", "parse_randomization", "scenario_fields"]
 
 #: distribution kinds (``"loguniform"`` is accepted for ``"log-uniform"``)
@@ -235,11 +235,13 @@ def distribution(spec, *, name: str = "distribution", scale: str = "value") -> D
     return Distribution(kind, a, b, sc, bounds, bool(per_entry))
 
 
-def field_value(data, dotted: str, source: str):
-    """The value at a dotted vehicle-file path of ``data`` (a spec's model_dump); a path naming
-    no field raises `VehicleFileError` (with the fields of the table it stopped in)."""
+def _walk(data, dotted: str, source: str) -> tuple:
+    """(value, canonical path) at a dotted vehicle-file path of ``data``: a list entry named by
+    its index or its ``name`` is spelled by its index in the canonical path (``thrusters.T3`` and
+    ``thrusters.02`` are ``thrusters.2``).  A path naming no field raises `VehicleFileError`."""
     cur = data
     parts = dotted.split(".")
+    canonical = []
     for k, part in enumerate(parts):
         if isinstance(cur, list):
             if part.isdigit():
@@ -252,15 +254,29 @@ def field_value(data, dotted: str, source: str):
             if i >= len(cur):
                 raise VehicleFileError(source, [(dotted, f"index {i} beyond the {len(cur)} entries")])
             cur = cur[i]
+            canonical.append(str(i))
         elif isinstance(cur, dict):
             if part not in cur:
                 table = ".".join(parts[:k]) or "its top level"
                 raise VehicleFileError(source, [(dotted, f"names no field of the vehicle file ({table} has "
                                                          f"{', '.join(sorted(cur))})")])
             cur = cur[part]
+            canonical.append(part)
         else:
             raise VehicleFileError(source, [(dotted, "goes below a value")])
-    return cur
+    return cur, ".".join(canonical)
+
+
+def field_value(data, dotted: str, source: str):
+    """The value at a dotted vehicle-file path of ``data`` (a spec's model_dump); a path naming
+    no field raises `VehicleFileError` (with the fields of the table it stopped in)."""
+    return _walk(data, dotted, source)[0]
+
+
+def field_path(data, dotted: str, source: str) -> str:
+    """The canonical spelling of a dotted vehicle-file path (`_walk`): two spellings of one
+    field have the same."""
+    return _walk(data, dotted, source)[1]
 
 
 def follow_mass(changes: dict, data) -> dict:

@@ -169,9 +169,44 @@ def test_interrupt_then_resume_skips_the_finished_cases(tmp_path, cluster):
     for name, (mtime, content) in first.items():
         f = out / "cases" / name
         assert (f.stat().st_mtime_ns, f.read_bytes()) == (mtime, content)
-    # a complete folder resumes to nothing: no case reruns, the summary is rebuilt
+    # a complete folder resumes to nothing: no case reruns, the summary is rebuilt, byte for byte
+    # (rows read back from the case files give the cells of the rows kept as they were written)
+    csv_text = (out / "summary.csv").read_bytes()
     again = run_sweep(spec, out, scheduler=cluster.scheduler_address)
     assert again.n_skipped == 12 and again.rows == s.rows
+    assert (out / "summary.csv").read_bytes() == csv_text and b'{"' in csv_text
+
+
+def test_figures_the_cluster_does_not_draw_are_drawn_by_the_client(tmp_path):
+    from rovlab.studies.sweep import engine
+
+    spec = load_sweep_spec(write_spec(tmp_path, '[grid]\n"controller.Kp" = [100, 150]\n'))
+    out = tmp_path / "out"
+    run_sweep(spec, out, scheduler="in-process")
+    drawn_here = (out / "summary.png").read_bytes()
+
+    class Stuck:  # a cluster with no worker left: the figure never comes back
+        def result(self, timeout=None):
+            raise TimeoutError(f"not done within {timeout} s")
+
+        def cancel(self):
+            self.cancelled = True
+
+    class Client:
+        futures = []
+
+        def submit(self, f, *a, **k):
+            self.futures.append(Stuck())
+            return self.futures[-1]
+
+    (out / "summary.png").unlink()
+    cases = spec.cases()
+    rows = {c.case_id: engine.summary_row(spec, c, engine._read_record(out / "cases" / f"{c.case_id}.json", c.case_id))
+            for c in cases}
+    client = Client()
+    engine._write_summary(spec, out, cases, 2, rows, {}, client)
+    assert (out / "summary.png").read_bytes() == drawn_here
+    assert client.futures and all(f.cancelled for f in client.futures)
 
 
 def test_resume_into_a_folder_of_another_spec_is_refused(tmp_path, cluster):
@@ -384,6 +419,8 @@ BAD_SPECS = [
      'monte_carlo."scenario.boat_drift.0"', "entry 0 of scenario.boat_drift, which is swept whole"),
     ('controller = "pid"\n[grid]\n"scenario.eta_ref.0" = [1.0]\n"scenario.eta_ref.00" = [2.0]\n',
      'grid."scenario.eta_ref.00"', "the entry scenario.eta_ref.0 names again"),
+    ('controller = "pid"\n[grid]\n"vehicle.thrusters.0.max_thrust" = [0.9]\n"vehicle.thrusters.T1.max_thrust" = [1.1]\n',
+     'grid."vehicle.thrusters.T1.max_thrust"', "the vehicle-file field vehicle.thrusters.0.max_thrust names again"),
     ('controller = "pid"\n[grid\n', "", "not valid TOML"),
 ]
 

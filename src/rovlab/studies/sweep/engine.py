@@ -61,6 +61,9 @@ BATCHES_PER_WORKER = 2
 LARGE_SUMMARY = COMPACT_ENTRIES
 #: `run_sweep`'s scheduler that runs the tasks in the calling process
 IN_PROCESS = "in-process"
+#: seconds the client waits for the workers to draw the summary figures before drawing them itself
+#: (plus a millisecond per case)
+FIGURE_SECONDS = 60.0
 #: the most cases one task carries, however cheap a case is (bounds the work lost with a worker)
 MAX_BATCH = 500
 #: retries of a task that raises (a case's own exception is recorded, not raised, so this covers
@@ -734,7 +737,9 @@ def _csv_text(rows: list[dict]) -> str:
         if v is None:
             return ""
         if isinstance(v, (list, dict)):
-            return json.dumps(v)
+            # sorted as in the case files: a resumed row (read back) and a fresh one (kept in
+            # memory, in insertion order) give the same cell
+            return json.dumps(v, sort_keys=True)
         return v
 
     buf = io.StringIO()
@@ -751,9 +756,12 @@ def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case]
     Monte Carlo campaign, the records the run kept as it wrote them (``case_id -> row / record``:
     the case files are not read back).
 
-    The figures are drawn by the cluster's workers (``client``, while this process writes the
-    tables: a 10,000-case campaign's four figures take 2.3 s), which send back their PNG bytes,
-    so a remote cluster draws them as well; without a client, or if the cluster cannot, here.
+    The figures are drawn by the local cluster's workers (``client``, the cluster `run_sweep`
+    started: the same installation as here) while this process writes the tables (a
+    10,000-case campaign's four figures take 2.3 s); they send back their PNG bytes.  A figure
+    the cluster has not drawn within `FIGURE_SECONDS` (no worker left), or could not draw, is
+    drawn here.  Without a client (a scheduler given by address, whose workers may have another
+    matplotlib, or no sweep run), here.
     """
     missing = [c.case_id for c in cases if c.case_id not in rows]
     if missing:
@@ -773,6 +781,7 @@ def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case]
             report, columns = _campaign_report(spec, [records[c.case_id] for c in cases])
             jobs.append((_campaign_figures, (report, columns, list(spec.distributions))))
     futures = [client.submit(f, *a, pure=False) for f, a in jobs] if client is not None else None
+    t_sent = time.monotonic()
     atomic_write_text(out / "summary.csv", _csv_text(rows))
     # the rows are plain and finite (`summary_row` of finite records); a large sweep's summary on
     # one line (the indenting encoder is pure Python: 6 s for 10,000 rows)
@@ -789,10 +798,12 @@ def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case]
     for i, (f, a) in enumerate(jobs):
         if futures is not None:
             try:
-                pngs.update(futures[i].result())
+                wait = FIGURE_SECONDS + 1e-3 * len(rows)  # a million points take longer to draw
+                pngs.update(futures[i].result(timeout=max(0.0, wait - (time.monotonic() - t_sent))))
                 continue
             except Exception as exc:  # noqa: BLE001 - drawn here instead; a fault of the figure itself shows there
-                _log.info("sweep: the cluster could not draw %s (%s: %s); drawing it here", f.__name__,
+                futures[i].cancel()
+                _log.info("sweep: the cluster did not draw %s (%s: %s); drawing it here", f.__name__,
                           type(exc).__name__, exc)
         pngs.update(f(*a))
     atomic_write_many(out, pngs)
@@ -890,8 +901,8 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
     Notes
     -----
     Written: ``spec.json`` (the spec as loaded) and the manifest ``.rovlab-output`` first,
-    ``cases/<case_id>.json`` as each case finishes (the manifest catches up every few seconds
-    and when the sweep stops), then ``summary.csv``, ``summary.json`` and ``summary.png`` (not for
+    ``cases/<case_id>.json`` as each task's cases come back (together: `rovlab._io.atomic_write_many`;
+    the manifest catches up every few seconds and when the sweep stops), then ``summary.csv``, ``summary.json`` and ``summary.png`` (not for
     a `FunctionSweep`, whose results have no common metric).  Cases whose file exists are not
     rerun, failed ones included (their failure is deterministic; delete the file to rerun one).
     The local cluster starts worker processes, so a script calling this needs the
@@ -985,7 +996,7 @@ def _run_in(folder: SweepFolder, spec, out: Path, scheduler, workers, batch_seco
             if f"cases/{i}.json" in written:
                 take(by_id[i], rec)
                 done += 1
-                if progress is not None and fault is None:
+                if progress is not None:
                     progress(done, total)
         if fault is not None:
             raise fault
@@ -993,8 +1004,8 @@ def _run_in(folder: SweepFolder, spec, out: Path, scheduler, workers, batch_seco
     if pending and scheduler != IN_PROCESS:
         with _dask_client(scheduler, workers) as client:
             _run_on_cluster(client, spec, pending, write, float(batch_seconds), out)
-            # the cluster's workers draw the figures while this process writes the tables
-            return _write_summary(spec, out, cases, n_skipped, rows, records, client)
+            # the local cluster's workers draw the figures while this process writes the tables
+            return _write_summary(spec, out, cases, n_skipped, rows, records, client if scheduler is None else None)
     if pending:
         _run_here(spec, pending, write)
     return _write_summary(spec, out, cases, n_skipped, rows, records)

@@ -495,10 +495,24 @@ def _check_parameter_name(name: str, controller: str, section: str, r: _Reader) 
 
 
 def _check_overlaps(names: list, section: str, r: _Reader) -> None:
-    """Refuse two parameters of a case that set the same scenario value (one would silently
-    win): a list field and one of its entries (``scenario.boat_drift`` and
-    ``scenario.boat_drift.0``), one entry spelled twice (``.0`` and ``.00``), or the current's
-    speed set by ``scenario.current_speed`` and by ``scenario.current`` or its entry 0."""
+    """Refuse two parameters of a case that set the same value (one would silently win): a
+    scenario list field and one of its entries (``scenario.boat_drift`` and
+    ``scenario.boat_drift.0``), one entry spelled twice (``.0`` and ``.00``; a vehicle-file field
+    by index and by name, ``thrusters.0`` and ``thrusters.T1``), or the current's speed set by
+    ``scenario.current_speed`` and by ``scenario.current`` or its entry 0."""
+    from rovlab.sim.distributions import field_path
+
+    fields: dict = {}
+    data = None
+    for n in names:
+        path = n.partition(".")[2]
+        if not n.startswith("vehicle.") or path in VEHICLE_FACTORS:
+            continue
+        if data is None:
+            data = r.vehicle.spec.model_dump(mode="python")
+        other = fields.setdefault(field_path(data, path, r.vehicle.source), n)
+        if other != n:
+            raise r.error(_key(section, n), f"is the vehicle-file field {other} names again; give it once")
     whole = {n.partition(".")[2] for n in names if n.startswith("scenario.") and "." not in n.partition(".")[2]}
     entries: dict = {}
     for n in names:
