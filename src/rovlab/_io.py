@@ -378,11 +378,13 @@ def atomic_write_many(folder: str | os.PathLike[str], files: Mapping[str, str | 
     folder = Path(folder)
     staged: list[tuple[str, Path, Path, bytes]] = []
     parents: set[Path] = set()
+    names: set[str] = set()
     for rel, data in files.items():
         name = _relative_name(rel)
         final = folder / name
-        if any(name == s[0] for s in staged):
+        if name in names:
             raise RovlabError(f"cannot write {final} twice in one batch ({rel!r} names it again)")
+        names.add(name)
         if final.parent not in parents:
             if not final.parent.is_dir():
                 raise RovlabError(f"cannot write {final}: directory {final.parent} does not exist; create it first")

@@ -82,8 +82,7 @@ class _SingleEnv(gymnasium.Env):
                  render_mode=None, **task):
         where = type(self).__name__
         _no_render(render_mode, where)
-        _check_task(self._task, task if self._task != "tracking" else {k: v for k, v in task.items()
-                                                                           if k not in _TRACKING_ONLY}, where)
+        _check_task(self._task, task, where)
         self._core = Core(1, self._task, vehicle=vehicle, action=action, control_dt=control_dt, substeps=substeps,
                           episode_seconds=episode_seconds, setpoint_range=setpoint_range,
                           start_heading_range=start_heading_range, max_distance=max_distance, max_tilt=max_tilt,
@@ -196,8 +195,7 @@ class _VectorEnv(VectorEnv):
                  render_mode=None, **task):
         where = type(self).__name__
         _no_render(render_mode, where)
-        _check_task(self._task, task if self._task != "tracking" else {k: v for k, v in task.items()
-                                                                           if k not in _TRACKING_ONLY}, where)
+        _check_task(self._task, task, where)
         try:
             mode = autoreset_mode if isinstance(autoreset_mode, AutoresetMode) else AutoresetMode(autoreset_mode)
         except ValueError:

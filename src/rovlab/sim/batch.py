@@ -394,10 +394,7 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
     lane_params, lane_alloc, lane_law, reset = {}, {}, {}, set()
     no_thrust = np.zeros((n, 6))
     for k, (v, c, sc) in enumerate(zip(vehicles, controllers, scenarios)):
-        key = (id(v), bool(sc.tether))
-        if key not in lane_params:
-            lane_params[key] = v.params if sc.tether else v.params._replace(tether_on=0)
-        params.append(lane_params[key])
+        params.append(_plant_params(v, sc, lane_params))
         allocators.append(None)
         if tau_lane[k]:
             if id(v) not in lane_alloc:
@@ -458,8 +455,7 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
         return run_lockstep(law, vehicles, controllers, scenarios, P, SC, X, tpinv, allocators, nuc, k_rec, L,
                             progress)
     # a lane's memory and parameters contiguous (C, L, k): its law reads them in place
-    MEM = np.ascontiguousarray(np.stack([mems[i] for i in idx]).reshape(C, L, -1))
-    CPAR = np.ascontiguousarray(np.stack([cpars[i] for i in idx]).reshape(C, L, -1))
+    MEM, CPAR = (np.ascontiguousarray(np.stack([rows[i] for i in idx]).reshape(C, L, -1)) for rows in (mems, cpars))
     CODES = np.ascontiguousarray(np.array([codes[i] for i in idx], np.int64).reshape(C, L))
     TPINV = lanes_of(tpinv)
     TAU = np.ascontiguousarray(np.array([tau_lane[i] for i in idx]).reshape(C, L))
@@ -505,6 +501,16 @@ def simulate_batch(vehicles, controllers, scenarios, *, record_every: int = 1, l
     return _assemble(vehicles, controllers, scenarios, rec, rec_samples, _unlane(XR, B), _unlane(CMDR, B),
                      _unlane(UCR, B), _unlane(REFR, B), _unlane(DISR, B), NSAT.reshape(-1)[:B], FIRST.reshape(-1)[:B],
                      STATUS.reshape(-1)[:B], L, tau_lane, k_rec, allocators=allocators)
+
+
+def _plant_params(vehicle, scenario: Scenario, cache: dict):
+    """The compiled model's parameters of a lane: the vehicle's, its tether fit off unless the
+    scenario has the tether (as `simulate` runs it); once per (vehicle, tether) in ``cache``."""
+    key = (id(vehicle), bool(scenario.tether))
+    p = cache.get(key)
+    if p is None:
+        p = cache[key] = vehicle.params if scenario.tether else vehicle.params._replace(tether_on=0)
+    return p
 
 
 def _scenario_table(sc: Scenario, x0: np.ndarray) -> np.ndarray:
@@ -577,10 +583,7 @@ def _assemble(vehicles, controllers, scenarios, rec, rec_samples, X, CMDs, UCs, 
             # leaves the state there (its last sample: the record keeps at least the start)
             bad = rec > step if sig == CONTROLLER_OUTPUT else rec >= step
             X[b, bad] = np.nan
-        key = (id(v), bool(sc.tether))
-        p = lane_params.get(key)
-        if p is None:
-            p = lane_params[key] = v.params if sc.tether else v.params._replace(tether_on=0)
+        p = _plant_params(v, sc, lane_params)
         ok = np.isfinite(X[b]).all(axis=1)
         Fb = np.full((rec.size, n), np.nan)
         if ok.any():
@@ -811,7 +814,8 @@ class BatchPlant:
         self.n_states, self.n_thrusters = vehicles[0].n_states, vehicles[0].n_thrusters
         self.n_commands = 6 if command == "tau" else self.n_thrusters
         self.L = _lanes_for(B, lanes)
-        params = [v.params if sc.tether else v.params._replace(tether_on=0) for v, sc in zip(vehicles, scenarios)]
+        cache: dict = {}
+        params = [_plant_params(v, sc, cache) for v, sc in zip(vehicles, scenarios)]
         self._P = batch_params(params, self.L)
         self._C = self._P.M.shape[0]
         self._idx = np.minimum(np.arange(self._C * self.L), B - 1)
@@ -911,7 +915,7 @@ class BatchPlant:
             if sc.tether and v.params.tether_on == 0:
                 raise InputError(f"BatchPlant.set_vehicles: vehicle {i} ({v.name}) has no tether fit but its "
                                  "scenario has the tether on: use rovlab.sim.tether.with_tether(vehicle)")
-            p = v.params if sc.tether else v.params._replace(tether_on=0)
+            p = _plant_params(v, sc, {})
             c, b = divmod(int(i), self.L)
             for f in _LANE_FIELDS:
                 getattr(self._P, f)[c, ..., b] = np.asarray(getattr(p, f), float)

@@ -45,7 +45,7 @@ from rovlab.errors import InputError, RovlabError
 from rovlab._io import (COMPACT_ENTRIES, _final_path, atomic_write, atomic_write_json, atomic_write_many,
                         atomic_write_text, json_text)
 from rovlab.studies.sweep.folder import SweepFolder
-from rovlab.studies.sweep.spec import SPEC_FORMAT, VEHICLE_FACTORS, Case, SweepSpec, _plain, load_sweep_spec
+from rovlab.studies.sweep.spec import SPEC_FORMAT, Case, SweepSpec, _plain, load_sweep_spec
 
 __all__ = ["SweepSummary", "FunctionSweep", "run_sweep", "run_case", "run_function_case", "run_batch",
            "case_inputs", "summary_row", "DEFAULT_BATCH_SECONDS", "IN_PROCESS"]
