@@ -166,7 +166,16 @@ sys.exit(main(sys.argv[1:]))
         except BaseException:
             pass
     time.sleep(2)""", 130, "rovlab: interrupted; nothing half-written was left at"),
-], ids=["in-a-weakref-callback", "as-another-error", "swallowed", "swallowed-thrice"])
+    # landed in numpy's import inside a C extension's module init (numba's _dispatcher):
+    # numpy's import_array() reports it by PyErr_Print (sys.excepthook: a traceback) and raises an
+    # ImportError (seen in CI, 1 start in 60)
+    ("""    try:
+        os.kill(os.getpid(), signal.SIGINT); time.sleep(2)
+    except KeyboardInterrupt as e:
+        sys.excepthook(type(e), e, e.__traceback__)
+        raise ImportError("numpy.core.multiarray failed to import")""", 130,
+     "rovlab: interrupted; nothing half-written was left at"),
+], ids=["in-a-weakref-callback", "as-another-error", "swallowed", "swallowed-thrice", "printed-by-import-array"])
 def test_an_interrupt_the_code_it_lands_in_mishandles_still_ends_the_command(tmp_path, body, code, line):
     out = tmp_path / "out"
     r = finish(spawn_script(DRIVER_WORK.format(body=body), ["simulate", "--duration", "1", "--formats", "csv",

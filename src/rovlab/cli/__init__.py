@@ -215,8 +215,14 @@ class _Interrupts:
             logging.getLogger(n).setLevel(logging.CRITICAL + 10)
         self.saved["excepthook"] = threading.excepthook
         self.saved["unraisablehook"] = sys.unraisablehook
+        self.saved["sys.excepthook"] = sys.excepthook
         threading.excepthook = lambda args: None
         sys.unraisablehook = lambda args: None
+        # C code that reports an error by PyErr_Print calls sys.excepthook: numpy's
+        # ``import_array()``, which every C extension built on numpy runs in its module init
+        # (numba's _dispatcher), prints the KeyboardInterrupt that lands in numpy's import so,
+        # then raises an ImportError (which `main` treats as the interrupt)
+        sys.excepthook = lambda *args: None
 
     def restore(self) -> None:
         for n, level in self.saved.get("levels", {}).items():
@@ -224,6 +230,7 @@ class _Interrupts:
         if "excepthook" in self.saved:
             threading.excepthook = self.saved["excepthook"]
             sys.unraisablehook = self.saved["unraisablehook"]
+            sys.excepthook = self.saved["sys.excepthook"]
 
 
 def _interrupt_line() -> tuple[str, int]:
