@@ -71,22 +71,27 @@ def test_simulate_an_underactuated_file_reports_the_unserved_set_point(tmp_path,
 
 
 def test_analyze_and_linearize_the_heavy(tmp_path, capsys, mini3):
-    assert main(["analyze", "--vehicle", "bluerov2_heavy", "--n-omega", "60", "--out", str(tmp_path / "a")]) == 0
+    assert main(["analyze", "--vehicle", "bluerov2_heavy", "--n-omega", "60", "--figures", "none",
+                 "--out", str(tmp_path / "a")]) == 0
+    assert not (tmp_path / "a" / "figures").exists()  # none drawn
     d = json.loads((tmp_path / "a" / "analysis.json").read_text())
     assert d["rank"] == 6 and "edmunds" in d
-    assert main(["analyze", "--vehicle", str(mini3), "--plant", "actuated", "--n-omega", "60",
+    assert main(["analyze", "--vehicle", str(mini3), "--plant", "actuated", "--n-omega", "60", "--figures", "none",
                  "--out", str(tmp_path / "b")]) == 0
     d = json.loads((tmp_path / "b" / "analysis.json").read_text())
     assert d["n"] == 3 and d["rank"] == 3
-    assert main(["linearize", "--vehicle", "bluerov2_heavy", "--duration", "10", "--out", str(tmp_path / "l")]) == 0
+    assert main(["linearize", "--vehicle", "bluerov2_heavy", "--duration", "10", "--figures", "png",
+                 "--out", str(tmp_path / "l")]) == 0
     lm = json.loads((tmp_path / "l" / "linear_model.json").read_text())
     assert np.array(lm["A"]).shape == (12, 12)
     assert (tmp_path / "l" / "linear_vs_nonlinear.png").exists()
+    assert not (tmp_path / "l" / "linear_vs_nonlinear.pdf").exists()  # --figures png
 
 
 def test_reproduce_runs_both_papers_on_a_three_thruster_vehicle(tmp_path, mini3):
     out = tmp_path / "rep"
-    assert main(["reproduce", "--quick", "--vehicle", str(mini3), "--out", str(out)]) == 0
+    # PNG only: every figure is still drawn for this vehicle (a figure that fails is a stage error)
+    assert main(["reproduce", "--quick", "--vehicle", str(mini3), "--figures", "png", "--out", str(out)]) == 0
     res = json.loads((out / "results.json").read_text())
     assert not res.get("errors")
     assert res["paper_vehicle"] is False and res["controlled_dofs"] == ["x", "z", "psi"]
@@ -96,6 +101,10 @@ def test_reproduce_runs_both_papers_on_a_three_thruster_vehicle(tmp_path, mini3)
             if line.startswith("| ") and not line.startswith("| quantity") and not line.startswith("| ---")]
     assert len(rows) > 50 and all(r[1] == "-" for r in rows if len(r) == 6)
     assert "actuated plant" in text   # the coupling stages say which plant and why
+    pngs = list((out / "figures").rglob("*.png"))
+    assert len(pngs) >= 10 and not list((out / "figures").rglob("*.pdf"))
+    html = (out / "index.html").read_text()
+    assert "<img" in html and ".pdf" not in html  # no link to a PDF that was not written
 
 
 def test_a_current_beyond_the_thrust_is_named_before_the_run_and_flagged(tmp_path, capsys):

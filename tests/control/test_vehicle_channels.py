@@ -57,11 +57,15 @@ def test_simulate_writes_metrics(tmp_path):
 @pytest.mark.parametrize("name", CONTROLLERS)
 def test_every_controller_runs_from_the_cli(tmp_path, name):
     out = tmp_path / name
-    assert main(["simulate", "--controller", name, "--duration", "5", "--formats", "nc",
+    # the figures once (the same three plots for every controller); the data for all
+    figures = "png" if name == "pd" else "none"
+    assert main(["simulate", "--controller", name, "--duration", "5", "--formats", "nc", "--figures", figures,
                  "--out", str(out)]) == 0
     m = json.loads((out / "metrics.json").read_text())
     assert m["constraint_violations"] == 0 and m["max_abs_thrust"] <= 70.0
-    assert (out / "thrust.png").stat().st_size > 0
+    assert (out / "thrust.png").exists() == (figures == "png") and not (out / "thrust.pdf").exists()
+    if figures == "png":
+        assert (out / "thrust.png").stat().st_size > 0
 
 
 def test_scenario_presets_and_files(tmp_path):

@@ -90,11 +90,12 @@ def test_actuated_channel_is_square_and_balanced_approximately(rov):
 
 def test_cli_analyze_vehicle_and_matrix(tmp_path, capsys):
     out = tmp_path / "an"
-    assert main(["analyze", "--n-omega", "60", "--out", str(out)]) == 0
+    assert main(["analyze", "--n-omega", "60", "--figures", "png", "--out", str(out)]) == 0
     d = json.loads((out / "analysis.json").read_text())
     assert {"rga", "rga_number", "condition_number", "edmunds", "one_norm", "perron_frobenius", "frequency"} <= set(d)
     for stem in ("nyquist_before", "nyquist_after_edmunds", "block_dominance", "rga_number", "step_scaled"):
         assert (out / "figures" / f"{stem}.png").exists(), stem
+    assert not list((out / "figures").glob("*.pdf"))  # --figures png
     m = tmp_path / "g.csv"
     m.write_text(",a,b,c\nx,1.0,0.1+0.2j,0.05\ny,0.2,2.0,0.1\nz,0.01,0.3,0.7-0.1j\n")
     out2 = tmp_path / "an2"

@@ -149,9 +149,13 @@ def test_paper000_results_and_claims(report):
 
 
 def test_same_seed_gives_a_byte_identical_results_json(report, tmp_path):
+    # without figures (half the run's time): results.json does not depend on them either
     again = tmp_path / "again"
-    assert main(["reproduce", "--quick", "--seed", "3", "--out", str(again)]) == 0
+    assert main(["reproduce", "--quick", "--seed", "3", "--figures", "none", "--out", str(again)]) == 0
     assert (again / "results.json").read_bytes() == (report / "results.json").read_bytes()
+    assert not (again / "figures").exists()
+    md, html = (again / "REPRODUCTION.md").read_text(), (again / "index.html").read_text()
+    assert "figures/" not in md and "<img" not in html
 
 
 def test_the_seed_reaches_the_noise(tmp_path, monkeypatch):
@@ -162,7 +166,7 @@ def test_the_seed_reaches_the_noise(tmp_path, monkeypatch):
     t2 = []
     for seed in (1, 2):
         out = tmp_path / f"s{seed}"
-        assert main(["reproduce", "--quick", "--seed", str(seed), "--out", str(out)]) == 0
+        assert main(["reproduce", "--quick", "--seed", str(seed), "--figures", "none", "--out", str(out)]) == 0
         t2.append(json.loads((out / "results.json").read_text())["paper001"]["table2"])
     assert t2[0] != t2[1]
 
@@ -211,3 +215,22 @@ def test_a_stage_that_cannot_be_done_is_reported_and_the_others_run(tmp_path, mo
                              "paper001.lib": "LinAlgError: Singular matrix"}
     assert "drag" in res["paper001"]
     assert "Stage failed" in (out / "REPRODUCTION.md").read_text()
+
+
+@pytest.mark.parametrize("figures, img, pdf_link", [(("png", "pdf"), True, True), (("png",), True, False),
+                                                    (("pdf",), False, True)])
+def test_the_report_links_only_the_figure_formats_written(figures, img, pdf_link):
+    from types import SimpleNamespace
+
+    from rovlab.studies.reproduce import _html, _markdown
+    from rovlab.studies.stage import StageOutput
+
+    so = StageOutput({}, text="t")
+    so.figures = [("fig_a", "Figure A")]
+    sections = [("paper001", SimpleNamespace(key="a", title="A"), so, "paper001-a")]
+    results = {"rovlab_version": "0", "vehicle": "V", "vehicle_sha256": "0" * 64, "seed": 0, "verdicts": []}
+    html = _html(results, sections, False, figures)
+    md = _markdown(results, sections, False, figures)
+    assert ("<img src='figures/fig_a.png'" in html) == img
+    assert ("figures/fig_a.pdf" in html) == pdf_link
+    assert f"(figures/fig_a.{figures[0]})" in md

@@ -79,12 +79,13 @@ COMMANDS = [
     Command("bench-hinf", ("bench", "hinf", "--json"), work=("rovlab.bench.hinf:run",),
             bad=((("--repeat", "0"), "--repeat"), (("--repeat", "100000"), "--repeat"))),
     Command(
-        "simulate", ("simulate", "--duration", "1", "--formats", "csv"), kind="simulate",
+        "simulate", ("simulate", "--duration", "1", "--formats", "csv", "--figures", "png"), kind="simulate",
         writes=("result.csv", "summary.json", "metrics.json", "design.json", "pose.png"),
         work=("rovlab.sim.simulate:simulate", "rovlab.presets:design_controller"),
         bad=(
             (("--formats", ","), "--formats"), (("--formats", ""), "--formats"),
-            (("--formats", "nc,xls"), "--formats"),
+            (("--formats", "nc,xls"), "--formats"), (("--figures", "svg"), "--figures"),
+            (("--figures", ","), "--figures"),
             (("--seed", SEED_TOO_BIG), "--seed"), (("--seed", "-1"), "--seed"),
             (("--seed", "abc"), "--seed"),
             (("--duration", "nan"), "--duration"), (("--duration", "-1"), "--duration"),
@@ -113,7 +114,7 @@ COMMANDS = [
             (("--at", "current", "--current", "1,x,0"), "--current"),
             (("--validate", "--duration", "nan"), "--duration"), (("--validate", "--duration", "-1"), "--duration"),
             (("--validate", "--duration", "0.005"), "--duration"),
-            (("--thruster-states", "--inputs", "tau"), "--thruster-states"),
+            (("--thruster-states", "--inputs", "tau"), "--thruster-states"), (("--figures", "jpg"), "--figures"),
             (("--vehicle", "{tmp}/none.toml"), "none.toml"),
         )),
     Command(
@@ -125,6 +126,7 @@ COMMANDS = [
             (("--omega-min", "nan"), "--omega-min"), (("--omega-max", "-1"), "--omega-max"),
             (("--n-omega", "1"), "--n-omega"), (("--n-omega", "1000000000"), "--n-omega"),
             (("--blocks", "a,b"), "--blocks"), (("--blocks", "0,6"), "--blocks"), (("--blocks", "2,2"), "--blocks"),
+            (("--figures", "png,none"), "--figures"),
             (("--matrix", "{tmp}/none.csv"), "--matrix"),
             (("--matrix", "{tmp}/none.csv", "--vehicle", "rrc_rov2"), "--vehicle or --matrix"),
         )),
@@ -134,6 +136,7 @@ COMMANDS = [
         work=("rovlab.studies.reproduce:reproduce",), fast="tiny_reproduce",
         bad=(
             (("--only", "paper002"), "--only"), (("--seed", "-1"), "--seed"), (("--seed", SEED_TOO_BIG), "--seed"),
+            (("--figures", "gif"), "--figures"),
             (("--vehicle", "{tmp}/none.toml"), "none.toml"),
         )),
     Command(

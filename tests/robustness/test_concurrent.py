@@ -177,7 +177,7 @@ def test_a_lock_left_by_a_killed_run_is_taken_over(run, tmp_path):
     holder.kill()  # SIGKILL: no clean-up; the kernel releases the flock with the process
     holder.wait()
     assert lock_path(out).exists()
-    r = run(["simulate", "--duration", "1", "--formats", "csv", "--out", str(out)])
+    r = run(["simulate", *by_name("simulate").argv[1:], "--out", str(out)])
     assert r.code == 0, r.err
     assert_complete(out, by_name("simulate"))
 

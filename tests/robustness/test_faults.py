@@ -148,7 +148,7 @@ def test_a_rename_the_system_refuses_keeps_the_earlier_result(run, tmp_path, mon
         return real(src, dst)
 
     monkeypatch.setattr(io.os, "replace", busy)
-    r = run(["simulate", "--duration", "1", "--formats", "csv", "--out", str(out)])
+    r = run(["simulate", "--duration", "1", "--formats", "csv", "--figures", "none", "--out", str(out)])
     assert r.code == 2 and str(out) in r.err and "busy" in r.err, r.err
     assert_intact(out, files)
     assert not siblings(out)

@@ -302,7 +302,8 @@ def test_a_one_gram_vehicle_scaled_throughout_is_designed_and_run(run, tmp_path)
     r = run(["simulate", "--vehicle", str(p), "--controller", "mpc", "--duration", "2", "--formats", "csv",
              "--out", str(tmp_path / "sim")])
     assert r.code == 0 and "Traceback" not in r.err, r.err
-    r = run(["analyze", "--vehicle", str(p), "--plant", "actuated", "--n-omega", "50", "--out", str(tmp_path / "an")])
+    r = run(["analyze", "--vehicle", str(p), "--plant", "actuated", "--n-omega", "50", "--figures", "png",
+             "--out", str(tmp_path / "an")])
     assert r.code == 0 and "Traceback" not in r.err, r.err
 
 

@@ -123,7 +123,7 @@ def test_simulate_over_a_finished_sweep_keeps_its_cases(run, scheduler, tmp_path
 
 def test_a_result_file_changed_by_the_user_is_named_and_kept(run, tmp_path):
     out = tmp_path / "out"
-    args = ["simulate", "--duration", "1", "--formats", "csv", "--out", str(out)]
+    args = ["simulate", "--duration", "1", "--formats", "csv", "--figures", "none", "--out", str(out)]
     assert run(args).code == 0
     with open(out / "result.csv", "a") as fh:
         fh.write("# my remark\n")
@@ -140,7 +140,7 @@ def test_a_file_saved_into_the_folder_during_the_run_is_never_lost(run, tmp_path
     import rovlab.sim.simulate as sim
 
     out = tmp_path / "out"
-    args = ["simulate", "--duration", "1", "--formats", "csv", "--out", str(out)]
+    args = ["simulate", "--duration", "1", "--formats", "csv", "--figures", "none", "--out", str(out)]
     assert run(args).code == 0
     real = sim.simulate
 
@@ -207,7 +207,7 @@ def test_a_killed_runs_temporary_folder_is_removed_by_the_next_run(run, tmp_path
     stale = _fake_sibling(out, "tmp", gone)
     unproven = _fake_sibling(out, "tmp", gone, marker=False, token="4567abcd")  # no marker of its process
     alive = _fake_sibling(out, "tmp", os.getpid(), token="89abcdef")
-    r = run(["simulate", "--duration", "1", "--formats", "csv", "--out", str(out)])
+    r = run(["simulate", "--duration", "1", "--formats", "csv", "--figures", "none", "--out", str(out)])
     assert r.code == 0, r.err
     assert not stale.exists() and f"removed {stale}" in r.err and "killed" in r.err
     assert unproven.exists() and (unproven / "result.csv").read_text() == "partial"  # not provably rovlab's
@@ -246,9 +246,9 @@ def test_folders_created_for_out_are_removed_when_the_run_leaves_nothing(run, tm
     out = tmp_path / "a" / "b" / "out"
     if code is None:
         with pytest.raises(RuntimeError):
-            run(["simulate", "--duration", "1", "--formats", "csv", "--out", str(out)])
+            run(["simulate", "--duration", "1", "--formats", "csv", "--figures", "png", "--out", str(out)])
     else:
-        r = run(["simulate", "--duration", "1", "--formats", "csv", "--out", str(out)])
+        r = run(["simulate", "--duration", "1", "--formats", "csv", "--figures", "png", "--out", str(out)])
         assert r.code == code and f"nothing half-written was left at {out}" in r.err
     assert list(tmp_path.iterdir()) == []
 

@@ -179,7 +179,7 @@ sys.exit(main(sys.argv[1:]))
 def test_an_interrupt_the_code_it_lands_in_mishandles_still_ends_the_command(tmp_path, body, code, line):
     out = tmp_path / "out"
     r = finish(spawn_script(DRIVER_WORK.format(body=body), ["simulate", "--duration", "1", "--formats", "csv",
-                                                          "--out", out], cwd=tmp_path))
+                                                          "--figures", "none", "--out", out], cwd=tmp_path))
     assert r.code == code, r.err
     assert_one_line(r, line)
     assert "Traceback" not in r.err and not siblings(out)

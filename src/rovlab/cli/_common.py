@@ -155,17 +155,37 @@ def _seed(value: Optional[int], option: str = "--seed") -> Optional[int]:
     return value
 
 
-def _formats(text: str, allowed=("nc", "csv", "mat")) -> tuple:
+def _formats(text: str, allowed=("nc", "csv", "mat"), option: str = "--formats", extra: str = "") -> tuple:
     """``--formats nc,csv``: at least one, each known, duplicates dropped."""
     parts = [p.strip() for p in (text or "").split(",")]
     fmts = tuple(dict.fromkeys(p for p in parts if p))
     if not fmts:
-        raise InputError(f"--formats: {text!r} names no format; give one or more of {', '.join(allowed)}, "
-                         "comma-separated")
+        raise InputError(f"{option}: {text!r} names no format; give one or more of {', '.join(allowed)}, "
+                         f"comma-separated{extra}")
     bad = [f for f in fmts if f not in allowed]
     if bad:
-        raise InputError(f"--formats: unknown {', '.join(map(repr, bad))}; choose from {', '.join(allowed)}")
+        raise InputError(f"{option}: unknown {', '.join(map(repr, bad))}; choose from {', '.join(allowed)}{extra}")
     return fmts
+
+
+#: what ``--figures`` may name (``none``: no figure is drawn at all)
+FIGURE_FORMATS = ("png", "pdf")
+FIGURES_HELP = "Figure formats: png, pdf or both (png,pdf); none draws no figure (data files only)."
+
+
+def _figure_formats(text: str) -> tuple:
+    """``--figures png,pdf`` -> ("png", "pdf"); ``--figures none`` -> () (nothing drawn)."""
+    if (text or "").strip().lower() == "none":
+        return ()
+    return _formats(text, FIGURE_FORMATS, "--figures", extra=" (or none)")
+
+
+def _wrote_figures(stems, fmts) -> str:
+    """``velocities/pose/thrust.{png,pdf}`` for the command's last line ('' when none)."""
+    if not fmts or not stems:
+        return ""
+    ext = fmts[0] if len(fmts) == 1 else "{" + ",".join(fmts) + "}"
+    return "/".join(stems) + "." + ext
 
 
 def _existing_file(path: Optional[Path], option: str) -> Optional[Path]:

@@ -11,8 +11,9 @@ import numpy as np
 import typer
 
 from rovlab.errors import InputError
-from rovlab.cli._common import (OVERWRITE_HELP, VEHICLE_HELP, _choice, _current, _existing_file, _floats, _load,
-                                _number, _whole, app, err_console, output_folder)
+from rovlab.cli._common import (FIGURES_HELP, OVERWRITE_HELP, VEHICLE_HELP, _choice, _current, _existing_file,
+                                _figure_formats, _floats, _load, _number, _whole, _wrote_figures, app, err_console,
+                                output_folder)
 
 AT = ("hover", "velocity", "current")
 INPUTS = ("tau", "tau_c", "thrust")
@@ -38,6 +39,7 @@ def linearize(
     method: str = typer.Option("analytic", help="analytic | central."),
     validate: bool = typer.Option(True, help="Also compare linear and nonlinear responses (paper 001 Fig. 11)."),
     duration: float = typer.Option(40.0, help="Length of the validation run (s)."),
+    figures: str = typer.Option("png,pdf", help=FIGURES_HELP + " The validation's figure."),
     out: Path = typer.Option(..., help="Output folder (written only when complete)."),
     overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ):
@@ -57,6 +59,7 @@ def linearize(
     if thruster_states and inputs == "tau":
         raise InputError("--thruster-states needs --inputs tau_c or thrust (the thrust states sit between "
                          "the commanded and the delivered forces)")
+    fig_fmts = _figure_formats(figures)
     if validate:
         _number(duration, "--duration", unit="s", above=0)
         k = duration / VALIDATION_DT
@@ -65,11 +68,11 @@ def linearize(
                              f"sample time {VALIDATION_DT:g} s")
     with output_folder(out, "linearize", overwrite):
         _linearize(vehicle, at, nu, cur, inputs, outputs, thruster_states, method, validate, duration, out,
-                   overwrite)
+                   overwrite, fig_fmts)
 
 
 def _linearize(vehicle, at, nu, cur, inputs, outputs, thruster_states, method, validate, duration, out,
-               overwrite):
+               overwrite, fig_fmts=("png", "pdf")):
     import scipy.io
 
     from rovlab._io import atomic_directory
@@ -95,12 +98,14 @@ def _linearize(vehicle, at, nu, cur, inputs, outputs, thruster_states, method, v
         if validate:
             # the check runs at the operating point just linearised (Fig. 11's when --at velocity)
             val = linear_vs_nonlinear(v, op=op, duration=duration)
-            save_figure(plot_linear_vs_nonlinear(val), tmp, "linear_vs_nonlinear")
+            if fig_fmts:
+                save_figure(plot_linear_vs_nonlinear(val), tmp, "linear_vs_nonlinear", fig_fmts)
             (tmp / "linear_vs_nonlinear.json").write_text(json.dumps(val.to_dict(), indent=2) + "\n")
     err_console.print(f"{lm.sys.nstates} states, {len(lm.input_names)} inputs ({inputs}, rank "
                       f"{lm.info['input_rank']}), {len(lm.output_names)} outputs; {pole_summary(lm.A)}")
+    figs = _wrote_figures(("linear_vs_nonlinear",), fig_fmts) if validate else ""
     err_console.print(f"wrote {out}/linear_model.json, linear_model.mat"
-                      + (", linear_vs_nonlinear.png" if validate else ""))
+                      + (", linear_vs_nonlinear.json" if validate else "") + (f", {figs}" if figs else ""))
 
 
 def pole_summary(A, tol: float = 1e-9) -> str:
@@ -147,6 +152,7 @@ def analyze(
     omega_min: float = typer.Option(1e-2, help="Lowest grid frequency (rad/s)."),
     omega_max: float = typer.Option(1e2, help="Highest grid frequency (rad/s)."),
     n_omega: int = typer.Option(1000, help="Grid points (log-spaced)."),
+    figures: str = typer.Option("png,pdf", help=FIGURES_HELP),
     out: Path = typer.Option(..., help="Output folder (written only when complete)."),
     overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ):
@@ -160,6 +166,7 @@ def analyze(
     _number(omega_min, "--omega-min", unit="rad/s", above=0)
     _number(omega_max, "--omega-max", unit="rad/s", above=0)
     _whole(n_omega, "--n-omega", 2, MAX_OMEGA)
+    fig_fmts = _figure_formats(figures)
     if not (0 < omega_min < omega_max) or n_omega < 2:
         raise InputError("--omega-min/--omega-max/--n-omega: need 0 < min < max and at least 2 points")
     if matrix is None:
@@ -176,10 +183,11 @@ def analyze(
         if any(b < 1 for b in sizes):
             raise InputError(f"--blocks: sizes must be >= 1, got {blocks!r}")
     with output_folder(out, "analyze", overwrite):
-        _analyze(vehicle, matrix, plant, omega0, sizes, omega_min, omega_max, n_omega, out, overwrite)
+        _analyze(vehicle, matrix, plant, omega0, sizes, omega_min, omega_max, n_omega, out, overwrite, fig_fmts)
 
 
-def _analyze(vehicle, matrix, plant, omega0, sizes, omega_min, omega_max, n_omega, out, overwrite):
+def _analyze(vehicle, matrix, plant, omega0, sizes, omega_min, omega_max, n_omega, out, overwrite,
+             fig_fmts=("png", "pdf")):
     from rovlab.coupling.analysis import analyze_response, analyze_vehicle
     from rovlab.coupling.frequency import frequency_grid
     from rovlab.coupling.matrix_file import read_gain_matrix
@@ -201,8 +209,10 @@ def _analyze(vehicle, matrix, plant, omega0, sizes, omega_min, omega_max, n_omeg
     d = an.to_dict()
     with atomic_directory(out, kind="analyze", overwrite=overwrite) as tmp:
         (tmp / "analysis.json").write_text(json.dumps(d, indent=1, allow_nan=False) + "\n")
-        (tmp / "figures").mkdir()
-        stems = write_coupling_figures(an, tmp / "figures")
+        stems = []
+        if fig_fmts:
+            (tmp / "figures").mkdir()
+            stems = write_coupling_figures(an, tmp / "figures", formats=fig_fmts)
     summary = [f"{an.plant} plant, rank {an.rank} of {an.n}; scaling at {omega0:g} rad/s"]
     if "edmunds" in d:
         summary.append("Edmunds order " + ", ".join(d["edmunds"]["output_labels"]) + " / "
@@ -216,4 +226,5 @@ def _analyze(vehicle, matrix, plant, omega0, sizes, omega_min, omega_max, n_omeg
             summary.append(f"{k}: row / column dominance 2-norms {fmt(d[k]['row_2norm'])} / {fmt(d[k]['col_2norm'])}")
     for line in summary + [f"note: {n_}" for n_ in d["notes"]]:
         err_console.print(line, markup=False, highlight=False)
-    err_console.print(f"wrote {out}/analysis.json and {len(stems)} figures in {out}/figures", markup=False)
+    err_console.print(f"wrote {out}/analysis.json" + (f" and {len(stems)} figures ({', '.join(fig_fmts)}) in "
+                                                     f"{out}/figures" if stems else ""), markup=False)

@@ -10,8 +10,9 @@ import numpy as np
 import typer
 
 from rovlab.errors import InputError, RovlabError, SimulationDiverged
-from rovlab.cli._common import (OVERWRITE_HELP, VEHICLE_HELP, _choice, _current, _floats, _formats, _load, _number,
-                                _parse_assignment, _progress, _seed, app, err_console, output_folder)
+from rovlab.cli._common import (FIGURES_HELP, OVERWRITE_HELP, VEHICLE_HELP, _choice, _current, _figure_formats,
+                                _floats, _formats, _load, _number, _parse_assignment, _progress, _seed,
+                                _wrote_figures, app, err_console, output_folder)
 from rovlab.presets import CONTROLLERS as _CLOSED_LOOP
 from rovlab.presets import PRESETS
 
@@ -44,6 +45,7 @@ def simulate(
     noise: Optional[float] = typer.Option(None, help="Measurement noise standard deviation on every signal (default the scenario's: none)."),
     seed: Optional[int] = typer.Option(None, help="Noise seed (default the scenario's: 0)."),
     formats: str = typer.Option("nc,csv,mat", help="Result formats: any of nc, csv, mat."),
+    figures: str = typer.Option("png,pdf", help=FIGURES_HELP),
     record_every: Optional[float] = typer.Option(None, "--record-every", help="Record one sample every S seconds (a whole "
                                                  "multiple of --dt) and the last one; default every step. The run "
                                                  "still integrates every step; a long run needs it (1e5 s: "
@@ -64,6 +66,7 @@ def simulate(
     _seed(seed)
     _number(record_every, "--record-every", unit="s", above=0)
     fmts = _formats(formats)
+    fig_fmts = _figure_formats(figures)
     eta_ref = None if setpoint is None else tuple(_floats(setpoint, 6, "--setpoint"))
     cur = None if current is None else _current(current)
     drift = None if boat_drift is None else tuple(_floats(boat_drift, 2, "--boat-drift"))
@@ -92,7 +95,7 @@ def simulate(
     record_every = _record_steps(record_every, sc.dt)
     with output_folder(out, "simulate", overwrite):  # --out checked before the run, not after it
         _simulate(vehicle, controller, params, thrust, voltage, thruster_model, sc, fmts, out, overwrite,
-                  record_every)
+                  record_every, fig_fmts)
 
 
 def _record_steps(seconds, dt) -> int:
@@ -106,7 +109,7 @@ def _record_steps(seconds, dt) -> int:
 
 
 def _simulate(vehicle, controller, params, thrust, voltage, thruster_model, sc, fmts, out, overwrite,
-              record_every=1):
+              record_every=1, fig_fmts=("png", "pdf")):
     from rovlab.control.open_loop import ConstantThrust
     from rovlab._io import atomic_directory
     from rovlab.plot import plot_states, plot_thrust, save_figure
@@ -159,9 +162,10 @@ def _simulate(vehicle, controller, params, thrust, voltage, thruster_model, sc, 
                               + "; ".join(holding.problems)) from None
     with atomic_directory(out, kind="simulate", overwrite=overwrite) as tmp:
         res.save(tmp, formats=fmts)
-        save_figure(plot_states(res, "nu"), tmp, "velocities")
-        save_figure(plot_states(res, "eta"), tmp, "pose")
-        save_figure(plot_thrust(res), tmp, "thrust")
+        if fig_fmts:
+            save_figure(plot_states(res, "nu"), tmp, "velocities", fig_fmts)
+            save_figure(plot_states(res, "eta"), tmp, "pose", fig_fmts)
+            save_figure(plot_thrust(res), tmp, "thrust", fig_fmts)
         from rovlab.metrics.performance import performance_metrics
 
         loop = PRESETS[controller].loop if controller in PRESETS else "position"
@@ -185,8 +189,9 @@ def _simulate(vehicle, controller, params, thrust, voltage, thruster_model, sc, 
         (tmp / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
         if design is not None:
             (tmp / "design.json").write_text(json.dumps(design.to_dict(), indent=2, default=str) + "\n")
-    err_console.print(f"wrote {out}: result.{{{','.join(fmts)}}}, velocities/pose/thrust.png, summary.json, "
-                      f"metrics.json" + (", design.json" if design is not None else ""))
+    figs = _wrote_figures(("velocities", "pose", "thrust"), fig_fmts)
+    err_console.print(f"wrote {out}: result.{{{','.join(fmts)}}}, " + (f"{figs}, " if figs else "")
+                      + "summary.json, metrics.json" + (", design.json" if design is not None else ""))
     for e in res.events:
         err_console.print(f"note: {e}")
     if controller != "open-loop":

@@ -8,7 +8,8 @@ from typing import Optional
 import typer
 
 from rovlab.errors import InputError
-from rovlab.cli._common import (OVERWRITE_HELP, VEHICLE_HELP, _choice, _existing_file, _progress, _seed, _whole, app,
+from rovlab.cli._common import (FIGURES_HELP, OVERWRITE_HELP, VEHICLE_HELP, _choice, _existing_file, _figure_formats,
+                                _progress, _seed, _whole, app,
                                 err_console, output_folder)
 
 PAPERS = ("paper000", "paper001", "sensitivity", "all")
@@ -43,19 +44,21 @@ def reproduce(
     only: Optional[str] = typer.Option(None, help="paper000 | paper001 | sensitivity (which conclusions survive "
                                        "the reconstruction; minutes) | all (default: both papers)."),
     seed: int = typer.Option(0, help="Seed of the measurement noise in the simulation studies."),
+    figures: str = typer.Option("png,pdf", help=FIGURES_HELP),
     out: Path = typer.Option(..., help="Report folder (written only when complete)."),
     overwrite: bool = typer.Option(False, "--overwrite", help=OVERWRITE_HELP),
 ):
     """Rebuild the papers' figures and tables and put them beside the papers' own numbers."""
     _choice(only, "--only", PAPERS)
     _seed(seed)
+    fig_fmts = _figure_formats(figures)
     if vehicle is not None and (vehicle.suffix or "/" in str(vehicle)):
         _existing_file(vehicle, "--vehicle")
     with output_folder(out, "reproduce", overwrite):
-        _reproduce_cli(vehicle, quick, only, seed, out)
+        _reproduce_cli(vehicle, quick, only, seed, out, fig_fmts)
 
 
-def _reproduce_cli(vehicle, quick, only, seed, out):
+def _reproduce_cli(vehicle, quick, only, seed, out, fig_fmts=("png", "pdf")):
     import time as _time
 
     from rovlab.studies.reproduce import reproduce as _reproduce
@@ -69,8 +72,10 @@ def _reproduce_cli(vehicle, quick, only, seed, out):
             if not err_console.is_terminal:  # logs (CI): one line per stage
                 err_console.print(f"[{done}/{total}] {title} ({_time.perf_counter() - t0:.1f} s)")
 
-        res = _reproduce(out, vehicle_path=vehicle, quick=quick, only=only, seed=seed, progress=step)
-    err_console.print(f"wrote {out}: index.html, REPRODUCTION.md, results.json, timings.json, figures/, "
+        res = _reproduce(out, vehicle_path=vehicle, quick=quick, only=only, seed=seed, progress=step,
+                         figures=fig_fmts)
+    figs = f"figures/ ({','.join(fig_fmts)}), " if fig_fmts else ""
+    err_console.print(f"wrote {out}: index.html, REPRODUCTION.md, results.json, timings.json, {figs}"
                       f"tables/ in {_time.perf_counter() - t0:.1f} s")
     t2 = res.get("paper001", {}).get("table2")
     if t2:

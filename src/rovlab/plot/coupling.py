@@ -121,10 +121,11 @@ def plot_gain_maps(an, fig=None):
     return fig
 
 
-def write_coupling_figures(an, directory, *, step_time: float = 3.0, only=None) -> list:
+def write_coupling_figures(an, directory, *, step_time: float = 3.0, only=None, formats=("png", "pdf")) -> list:
     """All coupling figures of a `CouplingAnalysis` into ``directory``; returns the stems written.
 
     ``only``: a collection of stems to write (default all); the others are not even drawn.
+    ``formats``: the file formats of each figure (`rovlab.plot.save_figure`).
 
     nyquist_before / nyquist_after_<scaling> (paper 000 Figs 2, 5; paper 001 Fig. 12),
     condition_number (paper 000 Figs 3-4), perron_root_db (Fig. 6), rga_number (Fig. 9),
@@ -135,7 +136,7 @@ def write_coupling_figures(an, directory, *, step_time: float = 3.0, only=None) 
     stems = []
 
     def save(fig, stem):
-        save_figure(fig, directory, stem)
+        save_figure(fig, directory, stem, formats)
         stems.append(stem)
 
     def want(stem):

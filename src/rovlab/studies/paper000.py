@@ -94,7 +94,6 @@ def coupling(ctx: StudyContext) -> StageOutput:
                        "coupling": {"plant": plant, **{k: d.get(k) for k in ("rank", "rga_number", "perron_root_db")}},
                        "notes": list(an.notes)})
     fig_dir = ctx.figures / "coupling_paper000"
-    fig_dir.mkdir(parents=True, exist_ok=True)
     captions = {"nyquist_before": "Fig. 2: Nyquist array with Gershgorin discs before scaling",
                 "nyquist_after_edmunds": "Fig. 5: Nyquist array after Edmunds scaling at 10 rad/s",
                 "nyquist_after_one_norm": "Nyquist array after one-norm scaling",
@@ -108,7 +107,11 @@ def coupling(ctx: StudyContext) -> StageOutput:
     # quick mode draws the figures the comparison rows refer to; the full run draws them all
     only = {"nyquist_before", "nyquist_after_edmunds", "perron_root_db", "rga_number",
             "block_dominance"} if ctx.quick else None
-    for stem in write_coupling_figures(an, fig_dir, only=only):
+    if not ctx.figure_formats:
+        only = ()
+    else:
+        fig_dir.mkdir(parents=True, exist_ok=True)
+    for stem in write_coupling_figures(an, fig_dir, only=only, formats=ctx.figure_formats):
         out.figures.append((f"coupling_paper000/{stem}", captions.get(stem, stem.replace("_", " "))))
     grid = f"{len(an.omega)} frequencies, 0.01-100 rad/s"
     for name, pd in PAPER_DOMINANCE.items():
@@ -555,7 +558,7 @@ def robust(ctx: StudyContext) -> StageOutput:
     d = study.to_dict()
     out = StageOutput({k: d[k] for k in ("current_sweep", "mu_peak", "robust_limit_speed")}
                       | {"robust": {k: v for k, v in d.items() if k not in ("current_sweep", "hover")}})
-    for stem, cap in write_robust_figures(study, ctx.figures):
+    for stem, cap in (write_robust_figures(study, ctx.figures, ctx.figure_formats) if ctx.figure_formats else ()):
         out.figures.append((stem, cap))
     out.comparisons += [
         comparison_row("nominal stability at hover", ctx.paper("stable (all poles in the LHP, Fig. 13)"),

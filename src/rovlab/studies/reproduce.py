@@ -144,7 +144,7 @@ def _fmt_csv(v):
 
 
 def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None = None, seed: int = 0,
-              progress: Callable[[int, int, str], None] | None = None) -> dict:
+              progress: Callable[[int, int, str], None] | None = None, figures=("png", "pdf")) -> dict:
     """Run the studies and write the report folder ``out`` (see the module docstring).
 
     Parameters
@@ -156,6 +156,8 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         stage: minutes, not seconds) | "all" (the three) | None (both papers)
     seed : seed of the measurement noise in the simulation studies
     progress : ``progress(done, total, stage_title)`` called before each stage and at the end
+    figures : the figures' file formats, any of "png", "pdf"; () draws none (the numbers, tables
+        and documents only; results.json is the same either way)
 
     Returns
     -------
@@ -171,6 +173,9 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         raise InputError(f"only = {only!r}; choose one of {', '.join(ONLY)}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed = {seed!r} must be a whole number >= 0")
+    figures = tuple(figures)
+    if any(f not in ("png", "pdf") for f in figures):
+        raise InputError(f"figures = {figures!r}: give any of 'png', 'pdf', or () for none")
     check_output_directory(out)
     vehicle = Vehicle.from_file(vehicle_path)
     groups = (("paper001", paper001), ("paper000", paper000), ("sensitivity", sensitivity))
@@ -189,9 +194,11 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
     with atomic_directory(out) as tmp:
         figs = tmp / "figures"
         tables = tmp / "tables"
-        figs.mkdir()
+        if figures:
+            figs.mkdir()
         tables.mkdir()
-        ctx = StudyContext(vehicle=vehicle, figures=figs, quick=quick, seed=seed, paper_vehicle=paper_vehicle)
+        ctx = StudyContext(vehicle=vehicle, figures=figs, quick=quick, seed=seed, paper_vehicle=paper_vehicle,
+                           figure_formats=figures)
         # figures are saved by a second process while the next stage computes (rovlab.plot.background)
         with BackgroundFigures() as background, _one_numba_thread():
             _run_stages(plan, section_ids, ctx, progress, background, results, timings, errors, sections, verdicts,
@@ -211,8 +218,8 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         atomic_write_json(tmp / "results.json", results)
         atomic_write_json(tmp / "timings.json", {k: round(v, 3) for k, v in timings.items()}
                           | {"total": round(sum(timings.values()), 3)})
-        (tmp / "REPRODUCTION.md").write_text(_markdown(results, sections, quick))
-        (tmp / "index.html").write_text(_html(results, sections, quick))
+        (tmp / "REPRODUCTION.md").write_text(_markdown(results, sections, quick, figures))
+        (tmp / "index.html").write_text(_html(results, sections, quick, figures))
     return results
 
 
@@ -268,7 +275,7 @@ def _run_stages(plan, section_ids, ctx, progress, background, results, timings, 
 
 
 # ------------------------------------------------------------------------------ REPRODUCTION.md
-def _markdown(results, sections, quick) -> str:
+def _markdown(results, sections, quick, figures=("png", "pdf")) -> str:
     L = [f"# Reproduction report (rovlab {results['rovlab_version']})", "",
          f"Vehicle: **{results['vehicle']}** (sha256 {results['vehicle_sha256'][:12]}...), seed "
          f"{results['seed']}{', QUICK mode: short horizons and coarse grids' if quick else ''}.", "",
@@ -298,7 +305,7 @@ def _markdown(results, sections, quick) -> str:
                                   _fmt(r["rovlab"]), _diff(r), r["explanation"])))
             L.append("")
         for stem, cap in so.figures:
-            L.append(f"- figure: [{cap}](figures/{stem}.png)")
+            L.append(f"- figure: [{cap}](figures/{stem}.{figures[0]})")
         for name, rows in so.tables.items():
             if rows:  # an empty table writes no CSV (see reproduce), so it gets no link either
                 L.append(f"- table: [tables/{name}.csv](tables/{name}.csv)")
@@ -362,7 +369,7 @@ _CSS = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;padding:0 
         "nav ul{margin:0.3em 0}")
 
 
-def _html(results, sections, quick) -> str:
+def _html(results, sections, quick, figures=("png", "pdf")) -> str:
     e = html.escape
     H = ["<!DOCTYPE html>", "<html><head><meta charset='utf-8'>",
          f"<title>rovlab reproduction: {e(results['vehicle'])}</title><style>{_CSS}</style></head><body>",
@@ -393,8 +400,12 @@ def _html(results, sections, quick) -> str:
                          f"<td>{e(r['explanation'])}</td></tr>")
             H.append("</table>")
         for stem, cap in so.figures:
-            H.append(f"<figure><img src='figures/{e(stem)}.png' alt='{e(cap)}'>"
-                     f"<figcaption>{e(cap)} (<a href='figures/{e(stem)}.pdf'>PDF</a>)</figcaption></figure>")
+            pdf = f" (<a href='figures/{e(stem)}.pdf'>PDF</a>)" if "pdf" in figures else ""
+            if "png" in figures:
+                H.append(f"<figure><img src='figures/{e(stem)}.png' alt='{e(cap)}'>"
+                         f"<figcaption>{e(cap)}{pdf}</figcaption></figure>")
+            else:  # a PDF cannot be shown inline: linked
+                H.append(f"<p>Figure: <a href='figures/{e(stem)}.pdf'>{e(cap)}</a></p>")
         written = [n for n, rows in so.tables.items() if rows]  # an empty table writes no CSV
         if written:
             H.append("<p>Tables: " + ", ".join(f"<a href='tables/{e(n)}.csv'>{e(n)}.csv</a>" for n in written)

@@ -34,6 +34,8 @@ class StudyContext:
     quick: bool = False
     seed: int = 0
     paper_vehicle: bool = False
+    #: the file formats of every figure; () draws none (`rovlab reproduce --figures none`)
+    figure_formats: tuple = ("png", "pdf")
 
     def paper(self, value):
         """A number the paper prints: itself for the papers' vehicle, None for any other."""
@@ -71,10 +73,13 @@ class StageOutput:
 
 
 def stage_figure(ctx, fig, stem, caption, out: StageOutput):
-    """Save ``fig`` as figures/STEM.png and .pdf and list it, with its caption, in ``out``."""
+    """Save ``fig`` as figures/STEM.png and .pdf (`StudyContext.figure_formats`) and list it, with
+    its caption, in ``out``; nothing when the run draws no figures."""
     from rovlab.plot import save_figure
 
-    save_figure(fig, ctx.figures, stem)
+    if not ctx.figure_formats:
+        return
+    save_figure(fig, ctx.figures, stem, ctx.figure_formats)
     out.figures.append((stem, caption))
 
 
