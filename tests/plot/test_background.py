@@ -64,3 +64,33 @@ def test_leaving_with_an_exception_stops_the_worker(tmp_path):
     # outside a block save_figure saves here again
     save_figure(_figure(), tmp_path, "after", formats=("png",))
     assert (tmp_path / "after.png").is_file()
+
+
+def test_a_plot_built_by_the_worker_writes_the_same_png(tmp_path):
+    # save_plot sends the function and its arrays; the worker builds and saves the figure
+    from rovlab.plot import plot_nyquist_array, save_plot
+
+    G = np.random.default_rng(1).standard_normal((50, 3, 3)) * (1 + 0.3j)
+    here, there = tmp_path / "here", tmp_path / "there"
+    here.mkdir(), there.mkdir()
+    labels = (["a", "b", "c"], ["x", "y", "z"])
+    save_plot(plot_nyquist_array, (G, *labels), {"title": "t"}, directory=here, stem="n", formats=("png",))
+    with BackgroundFigures() as bg:
+        paths = save_plot(plot_nyquist_array, (G, *labels), {"title": "t"}, directory=there, stem="n",
+                          formats=("png",))
+        assert not (there / "n.png").exists() or bg._pool is None  # queued, not drawn here
+        assert bg.wait() == []
+    assert [p.name for p in paths] == ["n.png"]
+    assert (here / "n.png").read_bytes() == (there / "n.png").read_bytes()
+
+
+def test_a_plot_that_fails_in_the_worker_is_named_with_its_figure(tmp_path):
+    from rovlab.plot import plot_nyquist_array, save_plot
+
+    with BackgroundFigures() as bg:
+        bg.label = "paper001.coupling"
+        # a 2-D array is no frequency-response stack: the build raises in the worker
+        save_plot(plot_nyquist_array, (np.ones((3, 3)), ["a"], ["b"]), directory=tmp_path, stem="bad",
+                  formats=("png",))
+        failed = bg.wait()
+    assert [(label, stem) for label, stem, _ in failed] == [("paper001.coupling", "bad")]

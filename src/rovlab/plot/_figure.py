@@ -52,6 +52,24 @@ def save_figure(fig, directory, stem: str, formats=("png", "pdf")) -> list:
     return save_figure_here(fig, directory, stem, formats)
 
 
+def save_plot(build, args=(), kwargs=None, *, directory, stem: str, formats=("png", "pdf")) -> list:
+    """`save_figure` of the figure ``build(*args, **kwargs)`` returns, built where it is saved.
+
+    Inside a `rovlab.plot.background.BackgroundFigures` block the worker process builds the
+    figure as well as saving it: ``build`` (a module-level plot function, which travels by name)
+    and its arguments (arrays and labels) are handed over instead of the figure's artists, so the
+    computing process is spared the figure's construction (a 6 x 6 Nyquist array: 36 subplots,
+    about 0.5 s) and its pickling.  Elsewhere the figure is built and saved here, now.
+    """
+    kwargs = dict(kwargs or {})
+    writer = _BACKGROUND.get()
+    if writer is not None:
+        paths = writer.submit_plot(build, tuple(args), kwargs, directory, stem, formats)
+        if paths is not None:
+            return paths
+    return save_figure_here(build(*args, **kwargs), directory, stem, formats)
+
+
 def save_figure_here(fig, directory, stem: str, formats=("png", "pdf")) -> list:
     """`save_figure` in this process, now."""
     from matplotlib.layout_engine import TightLayoutEngine

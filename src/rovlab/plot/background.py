@@ -52,8 +52,17 @@ def _failure(stem, exc) -> str:
     return f"figure {stem} could not be saved: {type(exc).__name__}: {exc}"
 
 
+class _Plot:
+    """A figure still to be built: ``build(*args, **kwargs)`` (`rovlab.plot.save_plot`)."""
+
+    def __init__(self, build, args, kwargs):
+        self.build, self.args, self.kwargs = build, args, kwargs
+
+
 def _save(blob: bytes, directory: str, stem: str, formats: tuple) -> list:
-    return [str(p) for p in save_figure_here(pickle.loads(blob), directory, stem, formats)]
+    obj = pickle.loads(blob)
+    fig = obj.build(*obj.args, **obj.kwargs) if isinstance(obj, _Plot) else obj
+    return [str(p) for p in save_figure_here(fig, directory, stem, formats)]
 
 
 class BackgroundFigures:
@@ -95,13 +104,21 @@ class BackgroundFigures:
     def submit(self, fig, directory, stem: str, formats) -> list | None:
         """Queue ``fig`` to be saved as DIRECTORY/STEM.<format>; returns the paths it will have,
         or None when the figure cannot travel (the caller then saves it itself)."""
+        return self._submit(fig, directory, stem, formats)
+
+    def submit_plot(self, build, args: tuple, kwargs: dict, directory, stem: str, formats) -> list | None:
+        """Queue the figure ``build(*args, **kwargs)`` to be built and saved by the worker (see
+        `submit`; None when the function or its arguments cannot travel)."""
+        return self._submit(_Plot(build, args, kwargs), directory, stem, formats)
+
+    def _submit(self, obj, directory, stem: str, formats) -> list | None:
         if not self._started:
             self._start()
         if self._pool is None:
             return None
         try:
-            blob = pickle.dumps(fig, protocol=pickle.HIGHEST_PROTOCOL)
-        except Exception:  # noqa: BLE001 - any artist that does not pickle: save it here
+            blob = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception:  # noqa: BLE001 - any artist (or argument) that does not pickle: save it here
             return None
         with self._lock:
             self._queue.append((self.label, stem, (blob, str(directory), stem, tuple(formats))))

@@ -131,12 +131,18 @@ def write_coupling_figures(an, directory, *, step_time: float = 3.0, only=None, 
     condition_number (paper 000 Figs 3-4), perron_root_db (Fig. 6), rga_number (Fig. 9),
     block_dominance (paper 001 Fig. 14, paper 000 Fig. 8), step_scaled (paper 001 Fig. 13).
     """
-    from rovlab.plot._figure import save_figure
+    from rovlab.plot._figure import save_figure, save_plot
 
     stems = []
 
     def save(fig, stem):
         save_figure(fig, directory, stem, formats)
+        stems.append(stem)
+
+    def save_array(build, args, kwargs, stem):
+        # the 6 x 6 arrays are built where they are saved (a figure process, if there is one):
+        # their 36 subplots cost more to create than the arrays they show cost to send
+        save_plot(build, args, kwargs, directory=directory, stem=stem, formats=formats)
         stems.append(stem)
 
     def want(stem):
@@ -148,15 +154,15 @@ def write_coupling_figures(an, directory, *, step_time: float = 3.0, only=None, 
         save(plot_gain_maps(an), "gain_maps")
     if not single:
         if want("nyquist_before"):
-            save(plot_nyquist_array(an.G, outs, ins, title=f"Nyquist array with Gershgorin discs, before "
-                                    f"scaling ({an.plant} plant)"), "nyquist_before")
+            save_array(plot_nyquist_array, (an.G, outs, ins), {"title": f"Nyquist array with Gershgorin discs, "
+                                                                  f"before scaling ({an.plant} plant)"}, "nyquist_before")
         for name, sc in an.scalings.items():
             if not want(f"nyquist_after_{name}"):
                 continue
             so, si = sc.scaled_labels()
-            save(plot_nyquist_array(an.scaled(name), so, si, title=f"Nyquist array with Gershgorin discs after "
-                                    f"{name.replace('_', '-')} scaling at {an.omega0:g} rad/s"),
-                 f"nyquist_after_{name}")
+            save_array(plot_nyquist_array, (an.scaled(name), so, si),
+                       {"title": f"Nyquist array with Gershgorin discs after {name.replace('_', '-')} scaling at "
+                                 f"{an.omega0:g} rad/s"}, f"nyquist_after_{name}")
         d = an._frequency_dict()
         if "condition_number" in d and want("condition_number"):
             label = {"unscaled": "unscaled (2-norm)", "edmunds": "Edmunds (2-norm)", "one_norm": "one-norm (2-norm)",
@@ -199,6 +205,6 @@ def write_coupling_figures(an, directory, *, step_time: float = 3.0, only=None, 
             resp = control.step_response(ss, T=t)
             Y = np.moveaxis(np.asarray(resp.outputs), -1, 0)  # (n_t, n_out, n_in)
             so, si = sc.scaled_labels()
-            save(plot_step_array(t, Y, so, si, title="Step responses of Post G Pre after Edmunds scaling"),
-                 "step_scaled")
+            save_array(plot_step_array, (t, Y, so, si), {"title": "Step responses of Post G Pre after Edmunds scaling"},
+                       "step_scaled")
     return stems
