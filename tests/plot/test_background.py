@@ -94,3 +94,31 @@ def test_a_plot_that_fails_in_the_worker_is_named_with_its_figure(tmp_path):
                   formats=("png",))
         failed = bg.wait()
     assert [(label, stem) for label, stem, _ in failed] == [("paper001.coupling", "bad")]
+
+
+def test_the_same_plot_twice_is_drawn_once_and_copied(tmp_path):
+    from rovlab.plot import plot_step_array, save_plot
+
+    Y = np.random.default_rng(2).standard_normal((40, 2, 2)).cumsum(axis=0)
+    t = np.linspace(0, 4, 40)
+
+    def plot(directory, stem, data=Y):
+        save_plot(plot_step_array, (t, data, ["a", "b"], ["x", "y"]), directory=directory, stem=stem,
+                  formats=("png",))
+
+    a, b = tmp_path / "a", tmp_path / "b"
+    a.mkdir(), b.mkdir()
+    with BackgroundFigures() as bg:
+        plot(a, "f")
+        plot(b, "g")            # equal: copied
+        plot(b, "h", 2 * Y)     # another plot: drawn
+        assert len(bg._copies) == 1
+        assert bg.wait() == []
+    assert (a / "f.png").read_bytes() == (b / "g.png").read_bytes() != (b / "h.png").read_bytes()
+    # a copy of a plot that failed fails too, named with its own stem
+    with BackgroundFigures() as bg:
+        bg.label = "s"
+        plot(tmp_path / "missing", "x", 3 * Y)
+        plot(a, "y", 3 * Y)
+        failed = bg.wait()
+    assert sorted(stem for _, stem, _ in failed) == ["x", "y"] and not (a / "y.png").exists()

@@ -8,6 +8,10 @@ of a save's cost) and hands it to one worker process, which unpickles and saves 
 goes straight on.  The PNG a worker writes is byte-identical to the one this process would have
 written (tested).
 
+`rovlab.plot.save_plot` hands over the plot function and its arrays instead of a built figure:
+the worker builds it too (the 6 x 6 arrays, whose subplots cost more to create than their data
+costs to send), and a plot submitted twice with equal arguments is drawn once and its files copied.
+
 A figure that does not pickle (an artist holding a lambda) is saved here as before.  `wait`
 collects every save and returns the ones that failed with the figure's name and why, so that the
 caller reports them on the stage that drew the figure; leaving the block with an exception
@@ -24,7 +28,9 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import hashlib
 import pickle
+import shutil
 import signal
 import threading
 from collections import deque
@@ -83,6 +89,11 @@ class BackgroundFigures:
         self._lock = threading.Lock()
         self._queue: deque = deque()      # submitted, not yet handed to the worker
         self._jobs: list = []             # handed to the worker (or saved here): (label, stem, result)
+        #: (sha256 of the pickled figure, formats) -> (directory, stem) of its first submission
+        self._seen: dict = {}
+        #: figures identical to one submitted before: (label, stem, directory, source directory, source stem,
+        #: formats), copied from the source's files once it is saved (`wait`)
+        self._copies: list = []
 
     def __enter__(self) -> "BackgroundFigures":
         self._token = _BACKGROUND.set(self)
@@ -120,7 +131,15 @@ class BackgroundFigures:
             blob = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
         except Exception:  # noqa: BLE001 - any artist (or argument) that does not pickle: save it here
             return None
+        # the same plot twice (paper 000's Fig. 2 is paper 001's Fig. 12: the same plant before
+        # scaling) is drawn once and its files copied: equal function and arguments draw equal
+        # files.  (A built figure never pickles alike twice: its transforms are keyed by id.)
+        key = (hashlib.sha256(blob).digest(), tuple(formats)) if isinstance(obj, _Plot) else None
         with self._lock:
+            first = self._seen.setdefault(key, (str(directory), stem)) if key else (str(directory), stem)
+            if first != (str(directory), stem):
+                self._copies.append((self.label, stem, str(directory), *first, tuple(formats)))
+                return [Path(directory) / f"{stem}.{ext}" for ext in formats]
             self._queue.append((self.label, stem, (blob, str(directory), stem, tuple(formats))))
         self._dispatch()
         return [Path(directory) / f"{stem}.{ext}" for ext in formats]
@@ -159,6 +178,14 @@ class BackgroundFigures:
             try:
                 job.get()
             except Exception as exc:  # noqa: BLE001 - reported on the figure's stage
+                failed.append((label, stem, _failure(stem, exc)))
+        with self._lock:
+            copies, self._copies = self._copies, []
+        for label, stem, directory, src_dir, src_stem, formats in copies:
+            try:
+                for ext in formats:
+                    shutil.copyfile(Path(src_dir) / f"{src_stem}.{ext}", Path(directory) / f"{stem}.{ext}")
+            except Exception as exc:  # noqa: BLE001 - the source failed, or the copy did
                 failed.append((label, stem, _failure(stem, exc)))
         return failed
 
