@@ -153,7 +153,7 @@ def test_same_seed_gives_a_byte_identical_results_json(report, tmp_path):
     again = tmp_path / "again"
     assert main(["reproduce", "--quick", "--seed", "3", "--figures", "none", "--out", str(again)]) == 0
     assert (again / "results.json").read_bytes() == (report / "results.json").read_bytes()
-    assert not (again / "figures").exists()
+    assert not (again / "figures").exists() and not list(again.rglob("*.png")) and not list(again.rglob("*.pdf"))
     md, html = (again / "REPRODUCTION.md").read_text(), (again / "index.html").read_text()
     assert "figures/" not in md and "<img" not in html
 

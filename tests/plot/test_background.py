@@ -115,10 +115,10 @@ def test_the_same_plot_twice_is_drawn_once_and_copied(tmp_path):
         assert len(bg._copies) == 1
         assert bg.wait() == []
     assert (a / "f.png").read_bytes() == (b / "g.png").read_bytes() != (b / "h.png").read_bytes()
-    # a copy of a plot that failed fails too, named with its own stem
+    # the copy of a plot whose save failed is drawn on its own: the failure is the source's alone
     with BackgroundFigures() as bg:
         bg.label = "s"
         plot(tmp_path / "missing", "x", 3 * Y)
         plot(a, "y", 3 * Y)
         failed = bg.wait()
-    assert sorted(stem for _, stem, _ in failed) == ["x", "y"] and not (a / "y.png").exists()
+    assert [stem for _, stem, _ in failed] == ["x"] and (a / "y.png").is_file()

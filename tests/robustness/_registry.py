@@ -147,6 +147,7 @@ COMMANDS = [
             (("--workers", "0"), "--workers"), (("--workers", "100000"), "--workers"),
             (("--scheduler", "not an address"), "--scheduler"), (("--scheduler", "tcp://host:99999"), "--scheduler"),
             (("--scheduler", "tcp://127.0.0.1:8786", "--workers", "2"), "--workers"),
+            (("--figures", "pdf"), "--figures"),
         ),
         bad_argv=(
             (("sweep", "{tmp}/none.toml"), "none.toml"),

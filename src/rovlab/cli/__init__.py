@@ -155,6 +155,10 @@ class _Interrupts:
                 self.redeliver = False
                 raise _Interrupt
             return
+        if self.settled:
+            # `main` is ending (its result or its interrupt line decided): a signal now must not
+            # raise inside its clean-up, which restores the hooks an interrupt silenced
+            return
         self.count += 1
         if self.count == 1:
             self.first = time.monotonic()

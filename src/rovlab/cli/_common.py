@@ -173,11 +173,12 @@ FIGURE_FORMATS = ("png", "pdf")
 FIGURES_HELP = "Figure formats: png, pdf or both (png,pdf); none draws no figure (data files only)."
 
 
-def _figure_formats(text: str) -> tuple:
+def _figure_formats(text: str, allowed=FIGURE_FORMATS) -> tuple:
     """``--figures png,pdf`` -> ("png", "pdf"); ``--figures none`` -> () (nothing drawn)."""
-    if (text or "").strip().lower() == "none":
+    text = (text or "").strip().lower()
+    if text == "none":
         return ()
-    return _formats(text, FIGURE_FORMATS, "--figures", extra=" (or none)")
+    return _formats(text, allowed, "--figures", extra=" (or none)")
 
 
 def _wrote_figures(stems, fmts) -> str:

@@ -100,6 +100,7 @@ def sweep(
     overwrite: bool = typer.Option(False, "--overwrite", help="Start the sweep again instead of resuming it, "
                                    "also in a folder of another spec, another command's result or files rovlab "
                                    "did not write: rovlab's files there are removed, every other file is kept."),
+    figures: str = typer.Option("png", help="Summary figures: png, or none (the tables and reports only)."),
 ):
     """Run a parameter sweep or Monte Carlo study on dask.distributed; resumes where it stopped."""
     from rovlab.cli.sweep import sweep_cli
@@ -109,7 +110,9 @@ def sweep(
     _whole(workers, "--workers", 1, _max_workers())
     _scheduler_address(scheduler)
     _existing_file(spec, "SPEC")
-    summary = sweep_cli(spec, out, scheduler=scheduler, workers=workers, console=err_console, overwrite=overwrite)
+    draw = bool(_figure_formats(figures, allowed=("png",)))
+    summary = sweep_cli(spec, out, scheduler=scheduler, workers=workers, console=err_console, overwrite=overwrite,
+                        figures=draw)
     if summary.n_failed:
         err_console.print(f"{summary.n_failed} of {summary.n_cases} cases failed; their errors are in "
                           f"{out}/cases/*.json and summary.csv")

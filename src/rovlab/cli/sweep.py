@@ -30,7 +30,7 @@ def _fmt(v) -> str:
 
 
 def sweep_cli(spec_path, out, scheduler: str | None = None, workers: int | None = None,
-              console=None, overwrite: bool = False) -> SweepSummary:
+              console=None, overwrite: bool = False, figures: bool = True) -> SweepSummary:
     """Load a sweep spec, run it with a progress display and print a summary table.
 
     Parameters
@@ -97,7 +97,7 @@ def sweep_cli(spec_path, out, scheduler: str | None = None, workers: int | None 
                     bar.update(task, completed=done)
 
                 summary = run_sweep(spec, out, scheduler=scheduler, workers=workers, progress=on_progress,
-                                    folder=folder)
+                                    folder=folder, figures=figures)
         else:
             step = max(1, math.ceil(total / 10))
 
@@ -116,7 +116,7 @@ def sweep_cli(spec_path, out, scheduler: str | None = None, workers: int | None 
                 state["next"] = (done // step + 1) * step
 
             summary = run_sweep(spec, out, scheduler=scheduler, workers=workers, progress=on_progress,
-                                folder=folder)
+                                folder=folder, figures=figures)
     except BaseException as exc:
         from rovlab._io import fault_error
 

@@ -89,11 +89,14 @@ class BackgroundFigures:
         self._lock = threading.Lock()
         self._queue: deque = deque()      # submitted, not yet handed to the worker
         self._jobs: list = []             # handed to the worker (or saved here): (label, stem, result)
-        #: (sha256 of the pickled figure, formats) -> (directory, stem) of its first submission
+        #: (sha256 of the pickled plot, formats) -> (directory, stem, label) of its first submission
         self._seen: dict = {}
-        #: figures identical to one submitted before: (label, stem, directory, source directory, source stem,
-        #: formats), copied from the source's files once it is saved (`wait`)
+        #: figures identical to one submitted before: (label, stem, save arguments, source directory,
+        #: source stem), copied from the source's files once it is saved (`wait`), drawn if that failed
         self._copies: list = []
+        #: jobs handed to the worker whose callback has not run (a job's callback runs before the
+        #: job reads as ready, so `ready()` would count the job that is ending)
+        self._running = 0
 
     def __enter__(self) -> "BackgroundFigures":
         self._token = _BACKGROUND.set(self)
@@ -136,11 +139,13 @@ class BackgroundFigures:
         # files.  (A built figure never pickles alike twice: its transforms are keyed by id.)
         key = (hashlib.sha256(blob).digest(), tuple(formats)) if isinstance(obj, _Plot) else None
         with self._lock:
-            first = self._seen.setdefault(key, (str(directory), stem)) if key else (str(directory), stem)
-            if first != (str(directory), stem):
-                self._copies.append((self.label, stem, str(directory), *first, tuple(formats)))
+            here = (str(directory), stem, self.label)
+            first = self._seen.setdefault(key, here) if key else here
+            args = (blob, str(directory), stem, tuple(formats))
+            if first[:2] != here[:2]:
+                self._copies.append((self.label, stem, args, *first))
                 return [Path(directory) / f"{stem}.{ext}" for ext in formats]
-            self._queue.append((self.label, stem, (blob, str(directory), stem, tuple(formats))))
+            self._queue.append((self.label, stem, args))
         self._dispatch()
         return [Path(directory) / f"{stem}.{ext}" for ext in formats]
 
@@ -150,13 +155,17 @@ class BackgroundFigures:
         # saved on both cores).  Called again from the pool's result thread as each save ends.
         with self._lock:
             pool = self._pool
-            while pool is not None and self._queue and self._in_flight() < IN_FLIGHT:
+            while pool is not None and self._queue and self._running < IN_FLIGHT:
                 label, stem, args = self._queue.popleft()
-                self._jobs.append((label, stem, pool.apply_async(_save, args, callback=self._dispatch,
-                                                                 error_callback=self._dispatch)))
+                self._running += 1
+                self._jobs.append((label, stem, pool.apply_async(_save, args, callback=self._ended,
+                                                                 error_callback=self._ended)))
 
-    def _in_flight(self) -> int:
-        return sum(1 for _, _, job in self._jobs if not job.ready())
+    def _ended(self, _result) -> None:
+        """A job's callback (the pool's result thread): one fewer in flight, hand over the next."""
+        with self._lock:
+            self._running -= 1
+        self._dispatch()
 
     def wait(self) -> list:
         """Wait for every queued figure, saving waiting ones here meanwhile; returns
@@ -181,12 +190,21 @@ class BackgroundFigures:
                 failed.append((label, stem, _failure(stem, exc)))
         with self._lock:
             copies, self._copies = self._copies, []
-        for label, stem, directory, src_dir, src_stem, formats in copies:
+        bad = {(lab, s) for lab, s, _ in failed}   # a failed save may leave part of a file
+        for label, stem, args, src_dir, src_stem, src_label in copies:
+            _blob, directory, _stem, formats = args
             try:
+                if (src_label, src_stem) in bad:
+                    raise FileNotFoundError(f"{src_dir}/{src_stem}")
                 for ext in formats:
                     shutil.copyfile(Path(src_dir) / f"{src_stem}.{ext}", Path(directory) / f"{stem}.{ext}")
-            except Exception as exc:  # noqa: BLE001 - the source failed, or the copy did
-                failed.append((label, stem, _failure(stem, exc)))
+            except OSError:
+                # the source failed (or its copy did): this one is drawn on its own, so that its
+                # failure, if any, is its own and names its own folder
+                try:
+                    _save(*args)
+                except Exception as exc:  # noqa: BLE001 - reported on the figure's stage
+                    failed.append((label, stem, _failure(stem, exc)))
         return failed
 
     def __exit__(self, exc_type, exc, tb) -> None:

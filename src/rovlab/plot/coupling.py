@@ -134,6 +134,8 @@ def write_coupling_figures(an, directory, *, step_time: float = 3.0, only=None, 
     from rovlab.plot._figure import save_figure, save_plot
 
     stems = []
+    if not formats:  # nothing to write: nothing drawn
+        return stems
 
     def save(fig, stem):
         save_figure(fig, directory, stem, formats)

@@ -771,7 +771,7 @@ def gain_sweeps(ctx: StudyContext) -> StageOutput:
         lines += [f'"controller.{k}" = {_toml_value([g for _, g in vs])}' for k, vs in values.items()]
         spec_path.write_text("\n".join(lines) + "\n")
         spec = load_sweep_spec(spec_path)
-        run_sweep(spec, root / name, scheduler=IN_PROCESS)
+        run_sweep(spec, root / name, scheduler=IN_PROCESS, figures=bool(ctx.figure_formats))
         per = {}
         for case in spec.cases():
             rec = json.loads((root / name / "cases" / f"{case.case_id}.json").read_text())

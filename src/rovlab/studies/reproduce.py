@@ -173,7 +173,8 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         raise InputError(f"only = {only!r}; choose one of {', '.join(ONLY)}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed = {seed!r} must be a whole number >= 0")
-    figures = tuple(figures)
+    figures = tuple(f.strip() for f in figures.split(",") if f.strip()) if isinstance(figures, str) else \
+        tuple(figures or ())
     if any(f not in ("png", "pdf") for f in figures):
         raise InputError(f"figures = {figures!r}: give any of 'png', 'pdf', or () for none")
     check_output_directory(out)
@@ -207,7 +208,8 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
                 errors[label] = f"{errors[label]}; {msg}" if label in errors else msg
                 for paper, st, so, _ in sections:
                     if f"{paper}.{st.key}" == label:
-                        so.figures = [f for f in so.figures if f[0] != stem]
+                        # a stage lists a figure of a subfolder as "coupling_paper001/STEM"
+                        so.figures = [f for f in so.figures if f[0].rsplit("/", 1)[-1] != stem]
                         so.text += f"\n\n**Figure failed**: {msg}"
         results["verdicts"] = verdicts
         if errors:
@@ -305,7 +307,7 @@ def _markdown(results, sections, quick, figures=("png", "pdf")) -> str:
                                   _fmt(r["rovlab"]), _diff(r), r["explanation"])))
             L.append("")
         for stem, cap in so.figures:
-            L.append(f"- figure: [{cap}](figures/{stem}.{figures[0]})")
+            L.append(f"- figure: [{cap}](figures/{stem}.{(figures or ('png',))[0]})")
         for name, rows in so.tables.items():
             if rows:  # an empty table writes no CSV (see reproduce), so it gets no link either
                 L.append(f"- table: [tables/{name}.csv](tables/{name}.csv)")

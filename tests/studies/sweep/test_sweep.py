@@ -544,3 +544,14 @@ def test_one_at_a_time_keeps_the_base_values_of_controller_params(tmp_path):
             [grid]
             "controller.Kp" = [60.0, 240.0]
             """, name="grid.toml"))
+
+
+def test_a_sweep_without_figures_writes_the_tables_only(tmp_path):
+    from rovlab.studies.sweep import load_sweep_spec, run_sweep
+    from rovlab.studies.sweep.engine import IN_PROCESS
+
+    spec = load_sweep_spec(write_spec(tmp_path, '[grid]\n"controller.Kp" = [100, 150]\n', duration=1.0))
+    out = tmp_path / "out"
+    summary = run_sweep(spec, out, scheduler=IN_PROCESS, figures=False)
+    assert summary.n_cases == 2 and (out / "summary.csv").is_file() and (out / "summary.json").is_file()
+    assert not list(out.rglob("*.png"))

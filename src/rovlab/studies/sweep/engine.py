@@ -751,7 +751,7 @@ def _csv_text(rows: list[dict]) -> str:
 
 
 def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case], n_skipped: int,
-                   rows: dict, records: dict, client=None) -> SweepSummary:
+                   rows: dict, records: dict, client=None, figures: bool = True) -> SweepSummary:
     """summary.csv, summary.json, summary.png (and a campaign's report) from the rows and, for a
     Monte Carlo campaign, the records the run kept as it wrote them (``case_id -> row / record``:
     the case files are not read back).
@@ -775,11 +775,13 @@ def _write_summary(spec: SweepSpec | FunctionSweep, out: Path, cases: list[Case]
     if not isinstance(spec, FunctionSweep):  # a function's results have no common metric to plot
         # what `plot_sweep` reads of a row: a tenth of the rows' size to send
         keys = ("status", "two_norm_total", "stable", "varied", *spec.parameters)
-        jobs.append((_sweep_figure, ([{k: r.get(k) for k in keys} for r in rows], spec.parameters, spec.mode,
-                                     f"{spec.controller}: {Path(spec.source).name}")))
+        if figures:
+            jobs.append((_sweep_figure, ([{k: r.get(k) for k in keys} for r in rows], spec.parameters, spec.mode,
+                                         f"{spec.controller}: {Path(spec.source).name}")))
         if spec.mode == "monte_carlo":
             report, columns = _campaign_report(spec, [records[c.case_id] for c in cases])
-            jobs.append((_campaign_figures, (report, columns, list(spec.distributions))))
+            if figures:
+                jobs.append((_campaign_figures, (report, columns, list(spec.distributions))))
     futures = [client.submit(f, *a, pure=False) for f, a in jobs] if client is not None else None
     t_sent = time.monotonic()
     atomic_write_text(out / "summary.csv", _csv_text(rows))
@@ -846,7 +848,7 @@ def _campaign_figures(report: dict, columns: tuple, drawn: list) -> dict:
 def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, scheduler: str | None = None,
               workers: int | None = None, batch_seconds: float = DEFAULT_BATCH_SECONDS,
               progress: Callable[[int, int], None] | None = None, overwrite: bool = False,
-              folder: SweepFolder | None = None) -> SweepSummary:
+              folder: SweepFolder | None = None, figures: bool = True) -> SweepSummary:
     """Run every case of a sweep on dask and write its folder.
 
     Parameters
@@ -883,6 +885,8 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
         A folder the caller prepared (`SweepFolder.prepare`) and finishes or stops itself (the
         command line does, to report on it); ``out_dir`` must be its path.  Default: prepared
         here, finished when the summary is written, stopped if the sweep stops.
+    figures : bool, default True
+        Draw ``summary.png`` (and a campaign's figures); False writes the tables and reports only.
 
     Returns
     -------
@@ -934,7 +938,7 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
                          "(SweepFolder(out_dir, spec).prepare())")
     out = folder.path
     try:
-        summary = _run_in(folder, spec, out, scheduler, workers, batch_seconds, progress)
+        summary = _run_in(folder, spec, out, scheduler, workers, batch_seconds, progress, figures)
     except BaseException:
         if own:
             folder.stop()
@@ -944,7 +948,8 @@ def run_sweep(spec: SweepSpec | FunctionSweep | str | Path, out_dir, *, schedule
     return summary
 
 
-def _run_in(folder: SweepFolder, spec, out: Path, scheduler, workers, batch_seconds, progress) -> SweepSummary:
+def _run_in(folder: SweepFolder, spec, out: Path, scheduler, workers, batch_seconds, progress,
+            figures: bool = True) -> SweepSummary:
     """`run_sweep` in a prepared folder: the pending cases on the cluster, then the summary."""
     cases = spec.cases()
     total = len(cases)
@@ -1005,10 +1010,11 @@ def _run_in(folder: SweepFolder, spec, out: Path, scheduler, workers, batch_seco
         with _dask_client(scheduler, workers) as client:
             _run_on_cluster(client, spec, pending, write, float(batch_seconds), out)
             # the local cluster's workers draw the figures while this process writes the tables
-            return _write_summary(spec, out, cases, n_skipped, rows, records, client if scheduler is None else None)
+            return _write_summary(spec, out, cases, n_skipped, rows, records, client if scheduler is None else None,
+                                  figures=figures)
     if pending:
         _run_here(spec, pending, write)
-    return _write_summary(spec, out, cases, n_skipped, rows, records)
+    return _write_summary(spec, out, cases, n_skipped, rows, records, figures=figures)
 
 
 def _run_here(spec, pending: list[Case], write: Callable[[list], None]) -> None:
