@@ -3,7 +3,9 @@
 DIR/index.html         the report (opens from disk, no server; figures as files beside it)
 DIR/REPRODUCTION.md    every number of the paper beside rovlab's, where the paper prints it, the
                        difference and why
-DIR/results.json       the numbers (same seed -> byte-identical file); "verdicts": the headline
+DIR/results.json       the numbers (same seed -> byte-identical file in one process; across
+                       processes the PD-H-infinity numbers' last bits may differ, <= 2.4e-11
+                       relative seen: the synthesis's rounding); "verdicts": the headline
                        claims, one dict each
 DIR/timings.json       stage -> seconds (kept apart so results.json stays reproducible)
 DIR/figures/*.png|pdf  DIR/tables/*.csv
