@@ -209,10 +209,7 @@ def _analyze(vehicle, matrix, plant, omega0, sizes, omega_min, omega_max, n_omeg
     d = an.to_dict()
     with atomic_directory(out, kind="analyze", overwrite=overwrite) as tmp:
         (tmp / "analysis.json").write_text(json.dumps(d, indent=1, allow_nan=False) + "\n")
-        stems = []
-        if fig_fmts:
-            (tmp / "figures").mkdir()
-            stems = write_coupling_figures(an, tmp / "figures", formats=fig_fmts)
+        stems = write_coupling_figures(an, tmp / "figures", formats=fig_fmts)
     summary = [f"{an.plant} plant, rank {an.rank} of {an.n}; scaling at {omega0:g} rad/s"]
     if "edmunds" in d:
         summary.append("Edmunds order " + ", ".join(d["edmunds"]["output_labels"]) + " / "

@@ -159,7 +159,7 @@ def sweep_cli(spec_path, out, scheduler: str | None = None, workers: int | None 
         t.add_row("ranked", f"{len(ranked)} of {len(ok)} (stable, asked something, moved, at most 10 % saturated, "
                             "holdable: rovlab.metrics.performance.RANKING_RULE)")
         t.add_row("stable", f"{sum(bool(r.get('stable')) for r in ok)} of {len(ok)}")
-    written = "summary.csv, summary.json, summary.png, cases/"
+    written = "summary.csv, summary.json" + (", summary.png" if figures else "") + ", cases/"
     camp = Path(out) / "campaign.json"
     if summary.mode == "monte_carlo" and camp.is_file():
         import json
@@ -172,7 +172,8 @@ def sweep_cli(spec_path, out, scheduler: str | None = None, workers: int | None 
         if wf:
             t.add_row("worst failure", f"{wf['case_id']} ({wf['reason']}): " + ", ".join(
                 f"{p}={_fmt(v)}" for p, v in wf["params"].items() if v is not None))
-        written += ", campaign.json (quantiles, worst cases, sensitivities), campaign.nc, campaign_*.png"
+        written += ", campaign.json (quantiles, worst cases, sensitivities), campaign.nc" + \
+            (", campaign_*.png" if figures else "")
     t.add_row("written", f"{Path(out)}/{written}")
     console.print(t)
     failed = [r for r in summary.rows if r["status"] != "ok"]

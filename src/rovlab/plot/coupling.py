@@ -125,7 +125,8 @@ def write_coupling_figures(an, directory, *, step_time: float = 3.0, only=None, 
     """All coupling figures of a `CouplingAnalysis` into ``directory``; returns the stems written.
 
     ``only``: a collection of stems to write (default all); the others are not even drawn.
-    ``formats``: the file formats of each figure (`rovlab.plot.save_figure`).
+    ``formats``: the file formats of each figure (`rovlab.plot.save_figure`); none: nothing is
+    drawn and ``directory`` is not created.
 
     nyquist_before / nyquist_after_<scaling> (paper 000 Figs 2, 5; paper 001 Fig. 12),
     condition_number (paper 000 Figs 3-4), perron_root_db (Fig. 6), rga_number (Fig. 9),
@@ -136,6 +137,9 @@ def write_coupling_figures(an, directory, *, step_time: float = 3.0, only=None, 
     stems = []
     if not formats:  # nothing to write: nothing drawn
         return stems
+    from pathlib import Path
+
+    Path(directory).mkdir(parents=True, exist_ok=True)
 
     def save(fig, stem):
         save_figure(fig, directory, stem, formats)

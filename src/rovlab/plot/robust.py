@@ -241,6 +241,7 @@ def write_robust_figures(study, directory, formats=("png", "pdf")) -> list:
     study : rovlab.studies.robust.RobustStudy
     directory : path-like
     formats : tuple of str
+        Empty: nothing is drawn and ``directory`` is not created.
 
     Returns
     -------
@@ -251,6 +252,8 @@ def write_robust_figures(study, directory, formats=("png", "pdf")) -> list:
     from rovlab.plot._figure import save_figure
 
     _need(study, ["hover", "sweep", "W_I", "W_P"], "write_robust_figures")
+    if not formats:
+        return []
     Path(directory).mkdir(parents=True, exist_ok=True)
     # built one at a time so that a failing figure leaves no others open
     figs = [

@@ -107,10 +107,6 @@ def coupling(ctx: StudyContext) -> StageOutput:
     # quick mode draws the figures the comparison rows refer to; the full run draws them all
     only = {"nyquist_before", "nyquist_after_edmunds", "perron_root_db", "rga_number",
             "block_dominance"} if ctx.quick else None
-    if not ctx.figure_formats:
-        only = ()
-    else:
-        fig_dir.mkdir(parents=True, exist_ok=True)
     for stem in write_coupling_figures(an, fig_dir, only=only, formats=ctx.figure_formats):
         out.figures.append((f"coupling_paper000/{stem}", captions.get(stem, stem.replace("_", " "))))
     grid = f"{len(an.omega)} frequencies, 0.01-100 rad/s"
@@ -558,7 +554,7 @@ def robust(ctx: StudyContext) -> StageOutput:
     d = study.to_dict()
     out = StageOutput({k: d[k] for k in ("current_sweep", "mu_peak", "robust_limit_speed")}
                       | {"robust": {k: v for k, v in d.items() if k not in ("current_sweep", "hover")}})
-    for stem, cap in (write_robust_figures(study, ctx.figures, ctx.figure_formats) if ctx.figure_formats else ()):
+    for stem, cap in write_robust_figures(study, ctx.figures, ctx.figure_formats):
         out.figures.append((stem, cap))
     out.comparisons += [
         comparison_row("nominal stability at hover", ctx.paper("stable (all poles in the LHP, Fig. 13)"),

@@ -256,14 +256,11 @@ def coupling(ctx: StudyContext) -> StageOutput:
                        "coupling": {"plant": plant, **{k: d[k] for k in ("rank", "rga_number", "perron_root_db",
                                                                          "unscaled") if k in d}}})
     fig_dir = ctx.figures / "coupling_paper001"
-    if ctx.figure_formats:
-        fig_dir.mkdir(parents=True, exist_ok=True)
     captions = {"nyquist_before": "Fig. 12: Nyquist array with Gershgorin discs before scaling",
                 "nyquist_after_edmunds": "Nyquist array after Edmunds scaling at 2 rad/s",
                 "step_scaled": "Fig. 13: step responses of the Edmunds-scaled, reordered plant",
                 "block_dominance": "Fig. 14: block dominance measure before and after Edmunds scaling"}
-    for stem in write_coupling_figures(an, fig_dir, only=set(captions) if ctx.figure_formats else (),
-                                       formats=ctx.figure_formats):
+    for stem in write_coupling_figures(an, fig_dir, only=set(captions), formats=ctx.figure_formats):
         out.figures.append((f"coupling_paper001/{stem}", captions.get(stem, stem.replace("_", " "))))
     fr = d.get("frequency", {}).get("block_offdiagonal_gain", {})
     before = float(np.max(fr["before"])) if fr else None
