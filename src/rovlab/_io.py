@@ -66,6 +66,11 @@ def _temp_sibling(path: Path, kind: str = "tmp") -> Path:
     return path.with_name(f".{path.stem}-{token}.{kind}{path.suffix}")
 
 
+def _is_temp_sibling(name: str, path: Path, kind: str = "tmp") -> bool:
+    """``name`` is one `_temp_sibling` gives ``path`` (what a writer killed mid-write leaves)."""
+    return re.fullmatch(rf"\.{re.escape(path.stem)}-[0-9a-f]{{12}}\.{kind}{re.escape(path.suffix)}", name) is not None
+
+
 def _fsync(path: Path) -> None:
     """Flush a file's data (or a directory's entries) to the disk, where the OS allows it.
 
@@ -1137,7 +1142,12 @@ def recover_siblings(final, pol: OutputPolicy | None = None) -> list[str]:
         if p.is_symlink() or not p.is_dir():
             continue
         status, man = _read_marker(p)
-        empty = not any(True for _ in os.scandir(p))
+        # "empty" counts the marker's own half-written temporary file as nothing: a run killed
+        # between the mkdir and the marker's rename leaves only that (the folder's name already
+        # proves this host's dead process made it, and rovlab made that file)
+        marker = Path(OUTPUT_MARKER)
+        with os.scandir(p) as entries:
+            empty = all(_is_temp_sibling(e.name, marker) for e in entries)
         # a .tmp holds only what the run wrote (proven by its marker naming the process); a .old
         # is the folder the run was replacing: put back, or retired (which deletes only files
         # its manifest proves rovlab's and moves everything else into the folder)

@@ -214,6 +214,27 @@ def test_a_killed_runs_temporary_folder_is_removed_by_the_next_run(run, tmp_path
     assert alive.exists()  # its process still runs
 
 
+def test_a_run_killed_while_writing_its_first_marker_leaves_a_folder_the_next_run_removes(tmp_path):
+    # SIGKILL between the temporary folder's mkdir and its marker's rename: the folder holds only
+    # the marker's half-written temporary file, which proves it rovlab's as an empty folder would
+    from pathlib import Path
+
+    from rovlab._io import _host_id, _temp_sibling, recover_siblings
+
+    out = tmp_path / "out"
+    gone = dead_pid()
+    half = out.parent / f".out-{_host_id()}-{gone}-0123abcd.tmp"
+    half.mkdir()
+    _temp_sibling(half / OUTPUT_MARKER).write_text('{"rovlab_output": 1, "ki')
+    mixed = out.parent / f".out-{_host_id()}-{gone}-4567abcd.tmp"  # the same, plus a file of unknown origin
+    mixed.mkdir()
+    _temp_sibling(mixed / OUTPUT_MARKER).write_text("{")
+    (mixed / "result.csv").write_text("partial")
+    notes = recover_siblings(out)
+    assert not half.exists() and any(f"removed {half}" in n for n in notes)
+    assert (mixed / "result.csv").read_text() == "partial" and len(list(mixed.iterdir())) == 2
+
+
 def test_a_folder_a_killed_run_had_moved_aside_is_put_back(run, tmp_path):
     out = tmp_path / "out"
     aside = _fake_sibling(out, "old", dead_pid(), content="the earlier result")
