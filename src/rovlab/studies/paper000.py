@@ -10,6 +10,8 @@ lost), the fuzzy controller's ~50 % steady-state error and ~1 m/s heave, the ~3 
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from rovlab.signals import NU_NAMES, NU_UNITS
@@ -304,9 +306,9 @@ def scaling_comparison(ctx: StudyContext) -> StageOutput:
              [f"d{t}/dt" for t in names_t], ["N/s"] * len(names_t)),
             ("input", "fig17_scaling_input", "Fig. 17: control input", inp,
              [f"{t} demand" for t in names_t], ["N"] * len(names_t))):
-        fig = plot_signal_grid(series, names, un, title=f"Decentralized MPC with each design scaling, set point "
-                               f"{sp}: {what}")
-        stage_figure(ctx, fig, stem, cap + " of the decentralized MPC with Edmunds, one-norm, Perron-Frobenius "
+        draw = partial(plot_signal_grid, series, names, un, title=f"Decentralized MPC with each design scaling, "
+                       f"set point {sp}: {what}")
+        stage_figure(ctx, draw, stem, cap + " of the decentralized MPC with Edmunds, one-norm, Perron-Frobenius "
                      "and no magnitude scaling", out)
     ok = {k: x for k, x in runs.items() if "two_norm" in x}
     tot = {k: sum(x["two_norm"].values()) for k, x in ok.items()}
@@ -446,18 +448,22 @@ def table1(ctx: StudyContext) -> StageOutput:
     t1 = table1_norms(v, duration=20.0 if ctx.quick else 60.0, keep_results=True)
     res, used, sc = t1.pop("results"), t1.pop("used"), t1.pop("scenario_obj")
     ctrls = t1["controllers"]
-    fig, axes = subplots(2, 3, figsize=(12, 6), sharex=True)
-    for i, ax in enumerate(axes.ravel()):
-        for label, r in res.items():
-            ax.plot(r.time, r.groups["state"].values[:, i], label=label, lw=1)
-        ax.set_title(f"{NU_NAMES[i]} ({'m/s' if i < 3 else 'rad/s'})", fontsize=9)
-        ax.set_xlabel("time (s)")
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=8)
     spd, a, b = sc.current
-    fig.suptitle(f"Fig. 18: velocity responses under a {spd:g} m/s current (attack {np.degrees(a):.0f} deg, "
-                 f"sideslip {np.degrees(b):.0f} deg), station-keeping step", fontsize=10)
-    fig.set_layout_engine("tight")  # applied when the figure is drawn
+
+    def draw():
+        fig, axes = subplots(2, 3, figsize=(12, 6), sharex=True)
+        for i, ax in enumerate(axes.ravel()):
+            for label, r in res.items():
+                ax.plot(r.time, r.groups["state"].values[:, i], label=label, lw=1)
+            ax.set_title(f"{NU_NAMES[i]} ({'m/s' if i < 3 else 'rad/s'})", fontsize=9)
+            ax.set_xlabel("time (s)")
+            ax.grid(alpha=0.3)
+        axes[0, 0].legend(fontsize=8)
+        fig.suptitle(f"Fig. 18: velocity responses under a {spd:g} m/s current (attack {np.degrees(a):.0f} deg, "
+                     f"sideslip {np.degrees(b):.0f} deg), station-keeping step", fontsize=10)
+        fig.set_layout_engine("tight")  # applied when the figure is drawn
+        return fig
+
     verdict = {}
     for k in NORMS:
         best = t1["ranking"][k][0]
@@ -466,7 +472,7 @@ def table1(ctx: StudyContext) -> StageOutput:
     t1["paper_claim"] = ctx.paper(TABLE1_CLAIM)
     t1["verdict"] = verdict
     out = StageOutput({"table1": t1})
-    stage_figure(ctx, fig, "fig18_controllers_under_current", "Fig. 18: MPC (Edmunds) against PID, fuzzy, SMC "
+    stage_figure(ctx, draw, "fig18_controllers_under_current", "Fig. 18: MPC (Edmunds) against PID, fuzzy, SMC "
                  "and P-PI under current", out)
     out.tables = {"table1": [{"controller": k, **{f"two_norm_{n}": t["two_norm"][n] for n in NU_NAMES},
                               **{f"inf_norm_{n}": t["inf_norm"][n] for n in NU_NAMES},
@@ -778,21 +784,24 @@ def gain_sweeps(ctx: StudyContext) -> StageOutput:
                                           "stable": rec["status"] == "ok" and rec["metrics"]["stable"],
                                           **({} if rec["status"] == "ok" else {"error": rec["error"]})})
         results[label] = per
-    fig, axes = subplots(1, len(results), figsize=(4.2 * len(results), 3.8))
-    for ax, (label, per) in zip(np.atleast_1d(axes), results.items()):
-        for k, pts in per.items():
-            x = [p["value"] for p in pts]
-            y = [np.nan if p["two_norm"] is None else p["two_norm"] for p in pts]
-            ax.plot(x, y, "o-", label=k, ms=4)
-        ax.set_xlabel("parameter value" if label == "MPC" else "factor on the base gains")
-        ax.set_ylabel("two-norm of the velocity response")
-        ax.set_title(label, fontsize=9)
-        ax.set_xscale("log")
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
-    fig.suptitle("Figs 19-22: one-at-a-time sweeps under current (rovlab.studies.sweep, batched)", fontsize=10)
-    fig.set_layout_engine("tight")  # applied when the figure is drawn
-    stage_figure(ctx, fig, "fig19_22_gain_sweeps", "Figs 19-22: two-norm of the velocity response against each "
+    def draw():
+        fig, axes = subplots(1, len(results), figsize=(4.2 * len(results), 3.8))
+        for ax, (label, per) in zip(np.atleast_1d(axes), results.items()):
+            for k, pts in per.items():
+                x = [p["value"] for p in pts]
+                y = [np.nan if p["two_norm"] is None else p["two_norm"] for p in pts]
+                ax.plot(x, y, "o-", label=k, ms=4)
+            ax.set_xlabel("parameter value" if label == "MPC" else "factor on the base gains")
+            ax.set_ylabel("two-norm of the velocity response")
+            ax.set_title(label, fontsize=9)
+            ax.set_xscale("log")
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize=7)
+        fig.suptitle("Figs 19-22: one-at-a-time sweeps under current (rovlab.studies.sweep, batched)", fontsize=10)
+        fig.set_layout_engine("tight")  # applied when the figure is drawn
+        return fig
+
+    stage_figure(ctx, draw, "fig19_22_gain_sweeps", "Figs 19-22: two-norm of the velocity response against each "
           "parameter, one at a time, for the MPC, PID, SMC and P-PI", out)
     out.results = {"gain_sweeps": results}
     out.tables = {"gain_sweeps": [{"controller": lab, "parameter": k, **p} for lab, per in results.items()

@@ -137,7 +137,7 @@ def thrusters(ctx: StudyContext) -> StageOutput:
     resp = thruster_step_responses(ctx.vehicle, n=201 if ctx.quick else 401)
     out = StageOutput({"thrusters": resp.to_dict()})
     volts_txt = ", ".join(f"{V:g}" for V in resp.volts)
-    stage_figure(ctx, plot_thruster_responses(resp), "fig09_thruster_responses",
+    stage_figure(ctx, lambda: plot_thruster_responses(resp), "fig09_thruster_responses",
                  f"Fig. 9: thrust after a voltage step to {volts_txt} V, first-order design model (eq 39)"
                  + (" and propeller + DC-motor model (eq 29-38)" if resp.dc_motor is not None else ""), out)
     tm = ctx.vehicle.spec.thruster_model
@@ -189,7 +189,7 @@ def tether(ctx: StudyContext) -> StageOutput:
         {"drift_m": float(x), "fx_drift_x": float(fx[0]), "fy_drift_x": float(fx[1]), "fz_drift_x": float(fx[2]),
          "fx_drift_y": float(fy[0]), "fy_drift_y": float(fy[1]), "fz_drift_y": float(fy[2])}
         for x, fx, fy in zip(td.drifts, td.forces_x, td.forces_y)]})
-    stage_figure(ctx, plot_tether_drift(td), "tether_force_vs_drift",
+    stage_figure(ctx, lambda: plot_tether_drift(td), "tether_force_vs_drift",
           "Tether force on the ROV against boat drift: catenary solver and the cubic fit (eq 41-42)", out)
     t = ctx.vehicle.spec.tether
     wl = float(t.weight_per_length * t.length)
@@ -223,7 +223,7 @@ def linear_validation(ctx: StudyContext) -> StageOutput:
 
     val = linear_vs_nonlinear(ctx.vehicle, duration=10.0 if ctx.quick else 40.0)
     out = StageOutput({"linear_validation": val.to_dict()})
-    stage_figure(ctx, plot_linear_vs_nonlinear(val), "fig11_linear_vs_nonlinear",
+    stage_figure(ctx, lambda: plot_linear_vs_nonlinear(val), "fig11_linear_vs_nonlinear",
                  "Fig. 11: body velocities of the nonlinear model and of the linear model about "
                  f"nu0 = 0.1, driven by {val.drive}", out)
     for n in NU_NAMES:
@@ -339,38 +339,44 @@ def hinf_design(ctx: StudyContext) -> StageOutput:
     d = vd.design.inner
     order_kept = int(d.reduced_K_.nstates)
     w = np.logspace(-3, 3, 150 if ctx.quick else 400)
-    sp = d.sigma_plots(w)
-    fig, axes = subplots(1, 3, figsize=(13, 3.8))
-    for ax, key, bound, title in ((axes[0], "S", "inv_W1", "sensitivity S"),
-                                  (axes[1], "KS", "inv_W2", "input sensitivity KS"),
-                                  (axes[2], "W_delta_KS", None, "robust stability W_delta K S")):
-        ax.loglog(w, sp[key][:, 0], label=f"max sigma({key})")
-        ax.loglog(w, sp[key][:, -1], ":", label=f"min sigma({key})")
-        if bound:
-            ax.loglog(w, sp[bound][:, -1], "k--", lw=0.8, label=f"gamma / sigma({bound[4:]})")
-        else:
-            ax.axhline(1.0, color="k", ls="--", lw=0.8, label="0 dB")
-        ax.set_xlabel("frequency (rad/s)")
-        ax.set_title(title, fontsize=9)
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=7)
-    kind = "thrust" if vd.plant.inputs == "thrust" else "commanded-force"
-    fig.suptitle(f"H-infinity inner loop on the Edmunds-scaled {kind} plant: gamma = {d.gamma_:.3g}", fontsize=10)
-    fig.set_layout_engine("tight")  # applied when the figure is drawn
+    def draw():
+        sp = d.sigma_plots(w)
+        fig, axes = subplots(1, 3, figsize=(13, 3.8))
+        for ax, key, bound, title in ((axes[0], "S", "inv_W1", "sensitivity S"),
+                                      (axes[1], "KS", "inv_W2", "input sensitivity KS"),
+                                      (axes[2], "W_delta_KS", None, "robust stability W_delta K S")):
+            ax.loglog(w, sp[key][:, 0], label=f"max sigma({key})")
+            ax.loglog(w, sp[key][:, -1], ":", label=f"min sigma({key})")
+            if bound:
+                ax.loglog(w, sp[bound][:, -1], "k--", lw=0.8, label=f"gamma / sigma({bound[4:]})")
+            else:
+                ax.axhline(1.0, color="k", ls="--", lw=0.8, label="0 dB")
+            ax.set_xlabel("frequency (rad/s)")
+            ax.set_title(title, fontsize=9)
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize=7)
+        kind = "thrust" if vd.plant.inputs == "thrust" else "commanded-force"
+        fig.suptitle(f"H-infinity inner loop on the Edmunds-scaled {kind} plant: gamma = {d.gamma_:.3g}", fontsize=10)
+        fig.set_layout_engine("tight")  # applied when the figure is drawn
+        return fig
+
     out = StageOutput({})
-    stage_figure(ctx, fig, "hinf_sensitivities", "Paper 001 Fig. 16 style: S, KS and the robust-stability "
+    stage_figure(ctx, draw, "hinf_sensitivities", "Paper 001 Fig. 16 style: S, KS and the robust-stability "
           "function W_delta K S with the weight bounds", out)
     hsv = hankel_singular_values(d.K_)
-    fig, ax = subplots(figsize=(6, 3.5))
-    ax.semilogy(np.arange(1, len(hsv) + 1), np.where(np.isfinite(hsv), hsv, np.nan), "o")
-    ax.axvline(order_kept + 0.5, color="k", ls="--", lw=0.8, label=f"order {order_kept} kept")
-    ax.set_xlabel("state")
-    ax.set_ylabel("Hankel singular value")
-    ax.set_title(f"Hankel singular values of the order-{d.order_} controller", fontsize=9)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
-    fig.set_layout_engine("tight")  # applied when the figure is drawn
-    stage_figure(ctx, fig, "hinf_hankel_singular_values", "Hankel singular values of the full-order "
+    def draw_hsv():
+        fig, ax = subplots(figsize=(6, 3.5))
+        ax.semilogy(np.arange(1, len(hsv) + 1), np.where(np.isfinite(hsv), hsv, np.nan), "o")
+        ax.axvline(order_kept + 0.5, color="k", ls="--", lw=0.8, label=f"order {order_kept} kept")
+        ax.set_xlabel("state")
+        ax.set_ylabel("Hankel singular value")
+        ax.set_title(f"Hankel singular values of the order-{d.order_} controller", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+        fig.set_layout_engine("tight")  # applied when the figure is drawn
+        return fig
+
+    stage_figure(ctx, draw_hsv, "hinf_hankel_singular_values", "Hankel singular values of the full-order "
           "H-infinity controller and the reduced order", out)
     orders = sorted({o for o in (order_kept, max(1, order_kept - 4), max(1, order_kept - 8)) if o < d.order_},
                     reverse=True)
@@ -705,26 +711,29 @@ def table2(ctx: StudyContext) -> StageOutput:
     out = StageOutput({})
     r = res["results"]["PD-Hinf"]
     what = ("tether drift and " if has_tether else "") + "model error"
-    stage_figure(ctx, plot_states(r, "eta", title=f"Fig. 17 (top): PD-H-infinity, position and attitude ({shown} reading)"),
+    stage_figure(ctx, lambda: plot_states(r, "eta", title=f"Fig. 17 (top): PD-H-infinity, position and attitude ({shown} reading)"),
                  "fig17_pd_hinf_pose", f"Fig. 17 (top): positions under {what}, PD-H-infinity, {shown} reading", out)
-    stage_figure(ctx, plot_states(r, "nu", title=f"Fig. 17 (bottom): PD-H-infinity, body velocities ({shown} reading)"),
+    stage_figure(ctx, lambda: plot_states(r, "nu", title=f"Fig. 17 (bottom): PD-H-infinity, body velocities ({shown} reading)"),
                  "fig17_pd_hinf_velocity", f"Fig. 17 (bottom): body velocities, PD-H-infinity, {shown} reading", out)
     rows = [k for k in ("feasible", "literal") if k in runs]
-    fig, axes = subplots(len(rows), 6, figsize=(16, 2.8 * len(rows)), sharex=True, squeeze=False)
-    for a, k in enumerate(rows):
-        for i in range(6):
-            ax = axes[a, i]
-            for label, rr in runs[k]["results"].items():
-                ax.plot(rr.time, rr.groups["state"].values[:, 6 + i], label=label, lw=1)
-            ax.axhline(TABLE2_SETPOINT[i], color="k", ls=":", lw=0.8)
-            ax.set_title(f"{ETA_NAMES[i]} ({'m' if i < 3 else 'rad'}), {k}", fontsize=8)
-            ax.grid(alpha=0.3)
-            if a == len(rows) - 1:
-                ax.set_xlabel("time (s)")
-    axes[0, 0].legend(fontsize=7)
-    fig.suptitle("Table 2 run: pose of the three controllers on each reading", fontsize=10)
-    fig.set_layout_engine("tight")  # applied when the figure is drawn
-    stage_figure(ctx, fig, "table2_pose_comparison", "The Table 2 run: pose under each controller, "
+    def draw():
+        fig, axes = subplots(len(rows), 6, figsize=(16, 2.8 * len(rows)), sharex=True, squeeze=False)
+        for a, k in enumerate(rows):
+            for i in range(6):
+                ax = axes[a, i]
+                for label, rr in runs[k]["results"].items():
+                    ax.plot(rr.time, rr.groups["state"].values[:, 6 + i], label=label, lw=1)
+                ax.axhline(TABLE2_SETPOINT[i], color="k", ls=":", lw=0.8)
+                ax.set_title(f"{ETA_NAMES[i]} ({'m' if i < 3 else 'rad'}), {k}", fontsize=8)
+                ax.grid(alpha=0.3)
+                if a == len(rows) - 1:
+                    ax.set_xlabel("time (s)")
+        axes[0, 0].legend(fontsize=7)
+        fig.suptitle("Table 2 run: pose of the three controllers on each reading", fontsize=10)
+        fig.set_layout_engine("tight")  # applied when the figure is drawn
+        return fig
+
+    stage_figure(ctx, draw, "table2_pose_comparison", "The Table 2 run: pose under each controller, "
                  + " and ".join(f"{k} reading" for k in rows), out)
     table = {k: {f: x[f] for f in ("std_pose", "saturated_fraction", "final_pose_error", "stable", "ranking",
                                    "assumed", "metrics")} for k, x in runs.items()}
@@ -864,22 +873,25 @@ def _uncertainty_figure(ctx, camp, res, shown, out) -> None:
     """The spread of each controller over the campaign's draws, Table 2's own reading marked."""
     from rovlab.plot._figure import subplots
 
-    fig, ax = subplots(1, 1, figsize=(6.4, 3.6))
-    labels = list(camp["spread"])
-    data = [np.asarray(camp["spread"][k], float) for k in labels]
-    ax.boxplot([d[np.isfinite(d)] for d in data], showfliers=True)
-    ax.set_xticks(range(1, len(labels) + 1), labels)
-    for j, k in enumerate(labels):
-        own = float(np.linalg.norm([res["std_pose"][k][a] for a in "xyz"]))
-        ax.plot(j + 1, own, "r*", ms=9, label="Table 2 reading" if j == 0 else None)
-    ax.set_yscale("log")
-    ax.set_ylabel("norm of the x, y, z spreads (m)")
-    ax.set_title(f"Table 2 under parametric uncertainty: {camp['n']} draws of the added mass and damping "
-                 f"({shown} reading)", fontsize=8)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7)
-    fig.set_layout_engine("tight")  # applied when the figure is drawn
-    stage_figure(ctx, fig, "table2_parametric_uncertainty", "Table 2's spreads over draws of the added mass and "
+    def draw():
+        fig, ax = subplots(1, 1, figsize=(6.4, 3.6))
+        labels = list(camp["spread"])
+        data = [np.asarray(camp["spread"][k], float) for k in labels]
+        ax.boxplot([d[np.isfinite(d)] for d in data], showfliers=True)
+        ax.set_xticks(range(1, len(labels) + 1), labels)
+        for j, k in enumerate(labels):
+            own = float(np.linalg.norm([res["std_pose"][k][a] for a in "xyz"]))
+            ax.plot(j + 1, own, "r*", ms=9, label="Table 2 reading" if j == 0 else None)
+        ax.set_yscale("log")
+        ax.set_ylabel("norm of the x, y, z spreads (m)")
+        ax.set_title(f"Table 2 under parametric uncertainty: {camp['n']} draws of the added mass and damping "
+                     f"({shown} reading)", fontsize=8)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7)
+        fig.set_layout_engine("tight")  # applied when the figure is drawn
+        return fig
+
+    stage_figure(ctx, draw, "table2_parametric_uncertainty", "Table 2's spreads over draws of the added mass and "
                  "damping (batched simulator), the table's own reading marked", out)
 
 

@@ -203,7 +203,9 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         ctx = StudyContext(vehicle=vehicle, figures=figs, quick=quick, seed=seed, paper_vehicle=paper_vehicle,
                            figure_formats=figures)
         # figures are saved by a second process while the next stage computes (rovlab.plot.background)
-        with BackgroundFigures() as background, _one_numba_thread():
+        # the stages' batched simulations leave the second core to the figure process; with no
+        # figures to save they take both
+        with BackgroundFigures() as background, (_one_numba_thread() if figures else contextlib.nullcontext()):
             _run_stages(plan, section_ids, ctx, progress, background, results, timings, errors, sections, verdicts,
                         tables)
             for label, stem, msg in background.wait():

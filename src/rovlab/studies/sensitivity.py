@@ -33,7 +33,7 @@ import logging
 import math
 import re
 import time
-from functools import lru_cache
+from functools import lru_cache, partial
 
 import numpy as np
 
@@ -752,10 +752,10 @@ def run_sensitivity(ctx: StudyContext, *, values=None, headlines=None, workers: 
             if nominal is None or not rows:
                 continue
             ref, ref_label = THRESHOLDS.get(key, (None, "")) if metric == METRICS[key][0][0] else (None, "")
-            fig = plot_tornado(rows, nominal, title=f"{hl['title']}: {hl['verdict']}", xlabel=axis,
-                               reference=ref, reference_label=ref_label)
+            draw = partial(plot_tornado, rows, nominal, title=f"{hl['title']}: {hl['verdict']}", xlabel=axis,
+                           reference=ref, reference_label=ref_label)
             stem = f"sensitivity_{key}" + ("" if metric == METRICS[key][0][0] else f"_{metric}")
-            stage_figure(ctx, fig, stem, f"{hl['title']} ({hl['source']}): {axis} at each reading of the "
+            stage_figure(ctx, draw, stem, f"{hl['title']} ({hl['source']}): {axis} at each reading of the "
                          f"values it depends on, from the nominal {nominal:.4g}; {hl['verdict']}", out)
     # ---- tables
     out.tables["sensitivity_values"] = [

@@ -72,14 +72,17 @@ class StageOutput:
     text: str = ""
 
 
-def stage_figure(ctx, fig, stem, caption, out: StageOutput):
-    """Save ``fig`` as figures/STEM.png and .pdf (`StudyContext.figure_formats`) and list it, with
-    its caption, in ``out``; nothing when the run draws no figures."""
-    from rovlab.plot import save_figure
+def stage_figure(ctx, draw, stem, caption, out: StageOutput):
+    """Draw the figure ``draw()`` returns, save it as figures/STEM.png and .pdf
+    (`StudyContext.figure_formats`) and list it, with its caption, in ``out``.
 
+    ``draw`` is called only when the run saves figures: with ``--figures none`` no figure is
+    built at all (building one costs as much as a small stage: matplotlib's axes and ticks)."""
     if not ctx.figure_formats:
         return
-    save_figure(fig, ctx.figures, stem, ctx.figure_formats)
+    from rovlab.plot import save_figure
+
+    save_figure(draw(), ctx.figures, stem, ctx.figure_formats)
     out.figures.append((stem, caption))
 
 
