@@ -18,8 +18,11 @@ Every name is imported on first use (PEP 562), so ``import rovlab`` stays light 
 matplotlib's backend.
 """
 
+# ``_signal``, ``os`` and ``sys`` are loaded by the interpreter's own start: importing them costs
+# nothing, so no interrupt can land between this module's first line and its handler below
+# (``signal`` is not: its import, ~0.6 ms, was a window in which Ctrl-C gave a traceback)
+import _signal
 import os as _os
-import signal as _signal
 import sys as _sys
 
 

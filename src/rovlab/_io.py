@@ -39,6 +39,7 @@ import socket
 import stat
 import sys
 import threading
+import time
 import uuid
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -636,16 +637,18 @@ def _shielded() -> Iterator[None]:
     def hold(signum, frame):
         got.append(signum)
 
-    for s in _SIGNALS:
-        try:
-            previous[s] = signal.signal(s, hold)
-        except (ValueError, OSError):  # pragma: no cover - not settable here
-            pass
+    with _signals_blocked():  # both handlers swapped as one: a signal between the two would run the old one
+        for s in _SIGNALS:
+            try:
+                previous[s] = signal.signal(s, hold)
+            except (ValueError, OSError):  # pragma: no cover - not settable here
+                pass
     try:
         yield
     finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
+        with _signals_blocked():
+            for s, h in previous.items():
+                signal.signal(s, h)
         for s in dict.fromkeys(got):
             h = previous.get(s)
             if callable(h):
@@ -657,6 +660,19 @@ def _shielded() -> Iterator[None]:
 
 
 _SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None), getattr(signal, "SIGTERM", None)) if s)
+
+
+@contextlib.contextmanager
+def _signals_blocked() -> Iterator[None]:
+    """SIGINT / SIGTERM kept pending by the kernel inside (delivered when the block ends), where
+    the platform can (POSIX)."""
+    mask = getattr(signal, "pthread_sigmask", None)
+    old = mask(signal.SIG_BLOCK, _SIGNALS) if mask else None
+    try:
+        yield
+    finally:
+        if mask:
+            mask(signal.SIG_SETMASK, old)
 
 
 # ------------------------------------------------------------------------------------ faults
@@ -763,14 +779,15 @@ def _pid_alive(pid: int) -> bool:
 def _probe(folder: Path) -> OSError | None:
     """Create and remove a hidden folder in ``folder``: the error a write there would meet."""
     probe = folder / f".rovlab-probe-{os.getpid()}-{uuid.uuid4().hex[:8]}"
-    try:
-        os.mkdir(probe)
-    except OSError as exc:
-        return exc
-    try:
-        os.rmdir(probe)
-    except OSError:  # pragma: no cover
-        pass
+    with _shielded():  # an interrupt between the two would leave the probe behind
+        try:
+            os.mkdir(probe)
+        except OSError as exc:
+            return exc
+        try:
+            os.rmdir(probe)
+        except OSError:  # pragma: no cover
+            pass
     return None
 
 
@@ -1222,13 +1239,19 @@ def lock_path(final) -> Path:
 def _holder(fd: int | None, final: Path) -> str:
     """`` (pid N on host H)`` of the run that holds the lock, read from the lock file (or, for a
     lock on the folder itself, from its manifest)."""
-    text = ""
-    if fd is not None:
+    pattern = re.escape(LOCK_HEADER) + r": pid (\d+) on (\S+)"
+    m = None
+    # the holder writes its pid just after its flock: a run refused in between reads an empty
+    # file, so look again for a moment (microseconds in practice; 0.1 s at most)
+    for attempt in range(11 if fd is not None else 0):
+        if attempt:
+            time.sleep(0.01)
         try:
-            text = os.pread(fd, 200, 0).decode("utf-8", "replace")
+            m = re.match(pattern, os.pread(fd, 200, 0).decode("utf-8", "replace"))
         except OSError:
-            text = ""
-    m = re.match(re.escape(LOCK_HEADER) + r": pid (\d+) on (\S+)", text)
+            break
+        if m:
+            break
     if m:
         here = m[2] == socket.gethostname()
         return f" (pid {m[1]}{'' if here else ' on ' + m[2]})"
@@ -1291,8 +1314,10 @@ def _acquire(final: Path, in_place: bool) -> _Lock:
             raise InputError(f"cannot lock the output folder {final}: {path} exists and is not rovlab's lock file "
                              "(rovlab keeps its lock there while a run writes the folder); move it away")
         try:  # best effort: the pid is for the other run's message only (a full disk may refuse it)
-            os.ftruncate(fd, 0)
-            os.pwrite(fd, f"{LOCK_HEADER}: pid {os.getpid()} on {socket.gethostname()}\n".encode(), 0)
+            # written, then cut to length: a reader never meets an emptied file
+            data = f"{LOCK_HEADER}: pid {os.getpid()} on {socket.gethostname()}\n".encode()
+            os.pwrite(fd, data, 0)
+            os.ftruncate(fd, len(data))
         except OSError:
             pass
         return _Lock(path, fd, created=created)
@@ -1362,21 +1387,27 @@ def output_lock(final_dir, *, in_place: bool = False) -> Iterator[Path]:
     except ImportError:  # pragma: no cover - Windows: no lock
         yield final
         return
-    with _LOCKS_GUARD:
-        lk = _LOCKS.get(final)
-        if lk is not None:
-            lk.count += 1
-        else:
-            lk = _LOCKS[final] = _acquire(final, in_place)
+    lk = None
     try:
+        with _LOCKS_GUARD:
+            lk = _LOCKS.get(final)
+            if lk is not None:
+                lk.count += 1
+            else:
+                # shielded: an interrupt while the lock is taken would leave its file and the
+                # folders made for it (a signal held here is delivered at the block's end, inside
+                # this try, so the finally below releases what was taken)
+                with _shielded():
+                    lk = _LOCKS[final] = _acquire(final, in_place)
         yield final
     finally:
-        with _LOCKS_GUARD:
-            lk.count -= 1
-            if lk.count == 0:
-                _LOCKS.pop(final, None)
-                with _shielded():
-                    _release(lk)
+        if lk is not None:
+            with _LOCKS_GUARD:
+                lk.count -= 1
+                if lk.count == 0:
+                    _LOCKS.pop(final, None)
+                    with _shielded():
+                        _release(lk)
 
 
 # ----------------------------------------------------------------------------------- checking

@@ -202,3 +202,61 @@ def test_a_sweep_and_a_simulation_on_one_folder_exclude_each_other(request, sche
         assert_refused(second, out, first.pid)
         assert go().code == 0
     assert_complete(out, sweep)
+
+
+def test_a_run_refused_while_the_holder_is_still_writing_its_pid_names_it(tmp_path):
+    # the holder has its flock but not yet its pid in the file: the refused run looks again
+    import fcntl
+    import threading
+
+    from rovlab._io import LOCK_HEADER, output_lock
+    from rovlab.errors import InputError
+
+    out = tmp_path / "out"
+    fd = os.open(lock_path(out), os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # another open file description: it conflicts
+        late = threading.Timer(0.03, lambda: os.pwrite(fd, f"{LOCK_HEADER}: pid 4242 on {os.uname().nodename}\n"
+                                                             .encode(), 0))
+        late.start()
+        with pytest.raises(InputError, match=r"\(pid 4242\)"):
+            with output_lock(out):
+                pass
+        late.join()
+    finally:
+        os.close(fd)
+
+
+def test_an_interrupt_while_the_lock_is_taken_leaves_no_lock_file_nor_the_folders_made_for_it(tmp_path, monkeypatch):
+    import rovlab._io as io
+
+    real = io._acquire
+
+    def interrupted(final, in_place):
+        lk = real(final, in_place)
+        os.kill(os.getpid(), signal.SIGINT)  # lands just after the flock, before the caller holds it
+        return lk
+
+    monkeypatch.setattr(io, "_acquire", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        with io.output_lock(tmp_path / "a" / "b" / "out"):
+            pytest.fail("the interrupt must come before the block")
+    assert list(tmp_path.iterdir()) == [] and not io._LOCKS
+
+
+def test_signals_are_held_while_the_shield_swaps_its_handlers():
+    import rovlab._io as io
+
+    got = []
+    previous = signal.signal(signal.SIGINT, lambda s, f: got.append(s))
+    try:
+        with io._signals_blocked():
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(1000):
+                pass
+            assert got == []  # pending in the kernel, not delivered
+        for _ in range(1000):
+            pass
+        assert got == [signal.SIGINT]
+    finally:
+        signal.signal(signal.SIGINT, previous)

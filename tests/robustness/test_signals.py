@@ -95,7 +95,10 @@ def test_an_interrupt_at_any_moment_of_the_start_is_one_line_and_130(tmp_path, e
     import sys
     from pathlib import Path
 
+    import rovlab
+
     base = _interpreter_start()
+    package = str(Path(rovlab.__file__).parent) + os.sep  # a frame of rovlab's own code
     cmd = [sys.executable, "-m", "rovlab.cli"] if entry == "module" else \
         [sys.executable, str(Path(sys.executable).with_name("rovlab"))]
     bad, early = [], 0
@@ -107,9 +110,11 @@ def test_an_interrupt_at_any_moment_of_the_start_is_one_line_and_130(tmp_path, e
         time.sleep(base + delay)
         p.send_signal(sig)
         r = finish(p)
-        if (r.code == -sig and not r.err) or ("Traceback" in r.err and "rovlab" not in r.err):
+        if (r.code == -sig and not r.err) or ("Traceback" in r.err and package not in r.err):
             # the signal came before ``import rovlab`` began (a machine busier than when the
-            # interpreter's start was timed): the interpreter's own default, not rovlab's
+            # interpreter's start was timed): the interpreter's own default, not rovlab's.  (A
+            # traceback naming only the console script, ``bin/rovlab``, is that too: its first
+            # lines, written by pip, run before rovlab's.)
             early += 1
             continue
         lines = rovlab_lines(r.err)

@@ -367,6 +367,10 @@ def main(argv: Optional[list[str]] = None) -> int:
     interrupts = _Interrupts()
     interrupts.watchdog = as_command
     _Interrupt.owner = interrupts
+    # the handler and the gate are set up with SIGINT / SIGTERM held by the kernel: one landing
+    # between them would raise before the try below (a traceback, lost into the gate's pipe)
+    mask = getattr(signal, "pthread_sigmask", None) if threading.current_thread() is threading.main_thread() else None
+    held = mask(signal.SIG_BLOCK, (signal.SIGINT, signal.SIGTERM)) if mask else None
     previous = _install(interrupts)
     if as_command and argv and argv[0] in _DASK_COMMANDS and os.name == "posix":
         try:
@@ -374,6 +378,8 @@ def main(argv: Optional[list[str]] = None) -> int:
         except OSError:  # pragma: no cover - no pipe: the children write to stderr as they are
             interrupts.gate = None
     try:
+        if mask:
+            mask(signal.SIG_SETMASK, held)  # a signal held meanwhile is handled here, inside the try
         try:
             with _dask_workers_quiet(argv):
                 rv = app(args=list(argv), standalone_mode=False, prog_name="rovlab")
