@@ -1008,7 +1008,14 @@ def _run_in(folder: SweepFolder, spec, out: Path, scheduler, workers, batch_seco
 
     if pending and scheduler != IN_PROCESS:
         with _dask_client(scheduler, workers) as client:
-            _run_on_cluster(client, spec, pending, write, float(batch_seconds), out)
+            try:
+                _run_on_cluster(client, spec, pending, write, float(batch_seconds), out)
+            except BaseException:
+                # the manifest lists every finished case before the cluster closes: closing can
+                # take seconds, and an interrupted command's clean-up is cut short after a limit
+                with contextlib.suppress(Exception):
+                    folder.update(force=True, state="stopped")
+                raise
             # the local cluster's workers draw the figures while this process writes the tables
             return _write_summary(spec, out, cases, n_skipped, rows, records, client if scheduler is None else None,
                                   figures=figures)
