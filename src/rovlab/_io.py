@@ -637,18 +637,22 @@ def _shielded() -> Iterator[None]:
     def hold(signum, frame):
         got.append(signum)
 
-    with _signals_blocked():  # both handlers swapped as one: a signal between the two would run the old one
+    try:
         for s in _SIGNALS:
             try:
                 previous[s] = signal.signal(s, hold)
             except (ValueError, OSError):  # pragma: no cover - not settable here
                 pass
+    except BaseException:
+        # a signal between the two swaps ran the handler installed before (signal.signal runs
+        # pending handlers first), which raised: the one already swapped is put back and the
+        # interrupt goes on, as if it had come just before the block
+        _put_back(previous)
+        raise
     try:
         yield
     finally:
-        with _signals_blocked():
-            for s, h in previous.items():
-                signal.signal(s, h)
+        _put_back(previous)
         for s in dict.fromkeys(got):
             h = previous.get(s)
             if callable(h):
@@ -662,17 +666,23 @@ def _shielded() -> Iterator[None]:
 _SIGNALS = tuple(s for s in (getattr(signal, "SIGINT", None), getattr(signal, "SIGTERM", None)) if s)
 
 
-@contextlib.contextmanager
-def _signals_blocked() -> Iterator[None]:
-    """SIGINT / SIGTERM kept pending by the kernel inside (delivered when the block ends), where
-    the platform can (POSIX)."""
-    mask = getattr(signal, "pthread_sigmask", None)
-    old = mask(signal.SIG_BLOCK, _SIGNALS) if mask else None
-    try:
-        yield
-    finally:
-        if mask:
-            mask(signal.SIG_SETMASK, old)
+def _put_back(previous: dict) -> None:
+    """Reinstall every handler of ``previous``.  A signal that arrives between two of them runs
+    the one already put back, which may raise: the rest are put back all the same, then that
+    interrupt is raised.  (Blocking the signals would not do: the kernel hands a process's
+    signal to any thread that does not block it, and Python runs the handler anyway.)"""
+    pending = None
+    for s, h in previous.items():
+        for _ in range(100):  # each attempt that raises consumed one pending signal
+            try:
+                signal.signal(s, h)
+                break
+            except (ValueError, OSError):  # pragma: no cover - not settable here
+                break
+            except BaseException as exc:  # noqa: B902 - the interrupt, kept for after
+                pending = pending or exc
+    if pending is not None:
+        raise pending
 
 
 # ------------------------------------------------------------------------------------ faults

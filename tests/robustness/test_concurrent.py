@@ -244,19 +244,27 @@ def test_an_interrupt_while_the_lock_is_taken_leaves_no_lock_file_nor_the_folder
     assert list(tmp_path.iterdir()) == [] and not io._LOCKS
 
 
-def test_signals_are_held_while_the_shield_swaps_its_handlers():
+@pytest.mark.parametrize("at", [2, 4], ids=["between-the-swaps-in", "between-the-swaps-back"])
+def test_a_signal_between_the_shields_two_handler_swaps_leaves_both_handlers_as_they_were(monkeypatch, at):
+    # signal.signal runs a pending signal's handler before it changes anything: a signal that
+    # arrives between the shield's two swaps raises from the second call, by the handler then in place
     import rovlab._io as io
 
-    got = []
-    previous = signal.signal(signal.SIGINT, lambda s, f: got.append(s))
-    try:
-        with io._signals_blocked():
-            os.kill(os.getpid(), signal.SIGINT)
-            for _ in range(1000):
-                pass
-            assert got == []  # pending in the kernel, not delivered
-        for _ in range(1000):
-            pass
-        assert got == [signal.SIGINT]
-    finally:
-        signal.signal(signal.SIGINT, previous)
+    real = signal.signal
+    calls = []
+
+    def swap(s, h):
+        calls.append(s)
+        if len(calls) == at:
+            raise KeyboardInterrupt  # what the handler in place raises
+        return real(s, h)
+
+    before = {s: signal.getsignal(s) for s in io._SIGNALS}
+    monkeypatch.setattr(signal, "signal", swap)
+    ran = []
+    with pytest.raises(KeyboardInterrupt):
+        with io._shielded():
+            ran.append(True)
+    monkeypatch.undo()
+    assert {s: signal.getsignal(s) for s in io._SIGNALS} == before  # neither left on the shield's hold
+    assert ran == ([] if at == 2 else [True])

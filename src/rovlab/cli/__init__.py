@@ -250,8 +250,9 @@ def _interrupt_line() -> tuple[str, int]:
     return "rovlab: interrupted", 130
 
 
-def _install(handler) -> dict:
-    previous = {}
+def _install(handler, previous: dict) -> dict:
+    """Install ``handler`` for SIGINT and SIGTERM, recording each handler it replaces in
+    ``previous`` as it goes (a signal between the two raises with the first one recorded)."""
     if threading.current_thread() is not threading.main_thread():
         return previous  # called from a worker thread: leave signals alone
     for s in (signal.SIGINT, signal.SIGTERM):
@@ -367,19 +368,23 @@ def main(argv: Optional[list[str]] = None) -> int:
     interrupts = _Interrupts()
     interrupts.watchdog = as_command
     _Interrupt.owner = interrupts
-    # the handler and the gate are set up with SIGINT / SIGTERM held by the kernel: one landing
-    # between them would raise before the try below (a traceback, lost into the gate's pipe)
+    # while the handler and the stderr gate are set up, SIGINT / SIGTERM are held by the kernel
+    # (in a process with no other thread to take them: the command at its start), so that the
+    # gate is never left half-made; a signal that still comes (another thread took it) raises
+    # inside the try below, and the handlers swapped so far are in ``previous``
     mask = getattr(signal, "pthread_sigmask", None) if threading.current_thread() is threading.main_thread() else None
     held = mask(signal.SIG_BLOCK, (signal.SIGINT, signal.SIGTERM)) if mask else None
-    previous = _install(interrupts)
-    if as_command and argv and argv[0] in _DASK_COMMANDS and os.name == "posix":
-        try:
-            interrupts.gate = _StderrGate()
-        except OSError:  # pragma: no cover - no pipe: the children write to stderr as they are
-            interrupts.gate = None
+    previous: dict = {}
     try:
+        _install(interrupts, previous)
+        if as_command and argv and argv[0] in _DASK_COMMANDS and os.name == "posix":
+            try:
+                interrupts.gate = _StderrGate()
+            except OSError:  # pragma: no cover - no pipe: the children write to stderr as they are
+                interrupts.gate = None
         if mask:
             mask(signal.SIG_SETMASK, held)  # a signal held meanwhile is handled here, inside the try
+            mask = None
         try:
             with _dask_workers_quiet(argv):
                 rv = app(args=list(argv), standalone_mode=False, prog_name="rovlab")
@@ -395,6 +400,11 @@ def main(argv: Optional[list[str]] = None) -> int:
             raise
         return _interrupted(interrupts)
     finally:
+        if mask:  # an interrupt (taken by another thread) ended the set-up: unblock, quietly
+            try:
+                mask(signal.SIG_SETMASK, held)
+            except BaseException:  # noqa: B902 - a held signal: the interrupt already ending the command
+                pass
         interrupts.settle()
         interrupts.done = True
         _Interrupt.owner = None
