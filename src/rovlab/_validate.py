@@ -14,6 +14,37 @@ import numpy as np
 from rovlab.errors import InputError
 
 
+#: the figure formats rovlab writes (``none``: no figure is drawn at all)
+FIGURE_FORMATS = ("png", "pdf")
+
+
+def format_list(text: str, allowed, name: str, extra: str = "") -> tuple:
+    """``nc,csv`` -> ("nc", "csv"): at least one, each in ``allowed``, duplicates dropped; the
+    InputError names ``name`` (an option or argument) and ends with ``extra``."""
+    parts = [p.strip() for p in (text or "").split(",")]
+    fmts = tuple(dict.fromkeys(p for p in parts if p))
+    if not fmts:
+        raise InputError(f"{name}: {text!r} names no format; give one or more of {', '.join(allowed)}, "
+                         f"comma-separated{extra}")
+    bad = [f for f in fmts if f not in allowed]
+    if bad:
+        raise InputError(f"{name}: unknown {', '.join(map(repr, bad))}; choose from {', '.join(allowed)}{extra}")
+    return fmts
+
+
+def figure_formats(value, name: str = "figures", allowed=FIGURE_FORMATS) -> tuple:
+    """The figure formats of ``--figures`` / ``figures=``: ``"png,pdf"`` (any case) or a sequence
+    of names -> ("png", "pdf"); ``"none"`` or an empty sequence -> () (nothing drawn)."""
+    if not isinstance(value, str):
+        if not value:
+            return ()
+        value = ",".join(map(str, value))
+    text = value.strip().lower()
+    if text == "none":
+        return ()
+    return format_list(text, allowed, name, extra=" (or none)")
+
+
 def channel_count(owner: str, plant, params: dict) -> int:
     """Number of channels: from ``plant`` (int, python-control system or LinearModel) or from the
     longest per-channel parameter; 1 if everything is scalar."""

@@ -422,8 +422,9 @@ def main(argv: Optional[list[str]] = None) -> int:
             # SIGINT whatever status we return; an exec of a string that completes clears it.
             exec("pass", {})
         else:
-            for s, h in previous.items():
-                signal.signal(s, h)
+            from rovlab._io import _put_back  # (loaded by now: every command writes through it)
+
+            _put_back(previous)  # each handler back, even if a signal comes between two of them
             interrupts.restore()
 
 

@@ -17,6 +17,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from rovlab.errors import InputError
+from rovlab._validate import FIGURE_FORMATS, figure_formats, format_list
 
 app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Model, analyse, decouple and control open-frame ROVs.")
@@ -155,30 +156,17 @@ def _seed(value: Optional[int], option: str = "--seed") -> Optional[int]:
     return value
 
 
-def _formats(text: str, allowed=("nc", "csv", "mat"), option: str = "--formats", extra: str = "") -> tuple:
+def _formats(text: str, allowed=("nc", "csv", "mat")) -> tuple:
     """``--formats nc,csv``: at least one, each known, duplicates dropped."""
-    parts = [p.strip() for p in (text or "").split(",")]
-    fmts = tuple(dict.fromkeys(p for p in parts if p))
-    if not fmts:
-        raise InputError(f"{option}: {text!r} names no format; give one or more of {', '.join(allowed)}, "
-                         f"comma-separated{extra}")
-    bad = [f for f in fmts if f not in allowed]
-    if bad:
-        raise InputError(f"{option}: unknown {', '.join(map(repr, bad))}; choose from {', '.join(allowed)}{extra}")
-    return fmts
+    return format_list(text, allowed, "--formats")
 
 
-#: what ``--figures`` may name (``none``: no figure is drawn at all)
-FIGURE_FORMATS = ("png", "pdf")
 FIGURES_HELP = "Figure formats: png, pdf or both (png,pdf); none draws no figure (data files only)."
 
 
 def _figure_formats(text: str, allowed=FIGURE_FORMATS) -> tuple:
     """``--figures png,pdf`` -> ("png", "pdf"); ``--figures none`` -> () (nothing drawn)."""
-    text = (text or "").strip().lower()
-    if text == "none":
-        return ()
-    return _formats(text, allowed, "--figures", extra=" (or none)")
+    return figure_formats(text or "", "--figures", allowed)
 
 
 def _wrote_figures(stems, fmts) -> str:

@@ -34,6 +34,7 @@ from typing import Callable
 import rovlab
 from rovlab.errors import InputError, RovlabError
 from rovlab._io import atomic_directory, atomic_write_json, check_output_directory
+from rovlab._validate import figure_formats
 
 PAPERS = {
     "paper001": "Chin, Lau, Low, Seet: Dynamic modelling and cascaded controller design of a "
@@ -158,8 +159,9 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         stage: minutes, not seconds) | "all" (the three) | None (both papers)
     seed : seed of the measurement noise in the simulation studies
     progress : ``progress(done, total, stage_title)`` called before each stage and at the end
-    figures : the figures' file formats, any of "png", "pdf"; () draws none (the numbers, tables
-        and documents only; results.json is the same either way)
+    figures : the figures' file formats, any of "png", "pdf" (a sequence or "png,pdf"); () or
+        "none" draws none (the numbers, tables and documents only; results.json is the same
+        either way; `rovlab._validate.figure_formats`)
 
     Returns
     -------
@@ -175,10 +177,7 @@ def reproduce(out, *, vehicle_path=None, quick: bool = False, only: str | None =
         raise InputError(f"only = {only!r}; choose one of {', '.join(ONLY)}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise InputError(f"seed = {seed!r} must be a whole number >= 0")
-    figures = tuple(f.strip() for f in figures.split(",") if f.strip()) if isinstance(figures, str) else \
-        tuple(figures or ())
-    if any(f not in ("png", "pdf") for f in figures):
-        raise InputError(f"figures = {figures!r}: give any of 'png', 'pdf', or () for none")
+    figures = figure_formats(figures or ())
     check_output_directory(out)
     vehicle = Vehicle.from_file(vehicle_path)
     groups = (("paper001", paper001), ("paper000", paper000), ("sensitivity", sensitivity))
